@@ -1,0 +1,32 @@
+# wsrl: warm-start off-policy RL study.
+#   snakemake -j2                                  the default study (config/config.yaml)
+#   snakemake -j2 --configfile config/smoke.yaml   the CI-sized smoke study
+#   snakemake -j2 results/envs/Hopper-v5/summary.parquet   one environment
+# The rules live in workflow/rules/, the code they call in wsrl/ (python -m wsrl <stage>).
+
+from snakemake.exceptions import WorkflowError
+
+from wsrl import config as study_config
+
+if not workflow.overwrite_configfiles:
+    configfile: "config/config.yaml"
+
+# Validate before any job starts: a bad key or value stops here and names the key.
+try:
+    STUDY = study_config.validate(dict(config))
+except study_config.ConfigError as error:
+    raise WorkflowError(str(error))
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/experts.smk"
+include: "workflow/rules/warmstart.smk"
+include: "workflow/rules/results.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        grid.CURVES,
+        grid.SUMMARY,
+        plot_stage.figure_paths(STUDY),
+        plot_stage.table_paths(),

@@ -1,0 +1,63 @@
+# Smoke study: every stage, method, table and figure of the default study, sized for CI
+# (a few minutes on 2 cores). Tiny networks and short phases are chosen here, nowhere in code.
+device: cpu
+torch_threads: 1
+seeds: [0, 1]
+sources: [bc]
+
+phases:
+  collection_steps: 600
+  critic_only_steps: 600
+  total_steps: 2400
+
+evaluation:
+  every_steps: 300
+  episodes: 3
+
+td3:
+  hidden_sizes: [32, 32]
+  batch_size: 32
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  discount: 0.99
+  tau: 0.005
+  policy_noise: 0.2
+  noise_clip: 0.5
+  policy_delay: 2
+  exploration_noise: 0.1
+  buffer_size: 100000
+  random_steps: 1000
+
+demonstrations:
+  episodes: 5
+  exploration_noise: 0.1
+
+bc:
+  lr: 3.0e-3
+  batch_size: 64
+  steps: 300
+  seed: 0
+
+envs:
+  HalfCheetah-v5:
+    max_episode_steps: 100
+    expert:
+      kind: td3
+      seed: 0
+      levels: [5, 30]
+      max_steps: 40000
+  FetchPush-v4:
+    expert: {kind: scripted}
+    demo_episodes: 10
+    methods: [ws_td3, ccl_pqd]
+
+methods:
+  td3: {}
+  ws_td3: {}
+  ws_td3_q: {}
+  ws_td3_qbuf: {}
+  ccl_pqd:
+    alphas: [1.0e-2]
+    measure_every: 100
+    noise_samples: 50
+    start_percentile: 0.5

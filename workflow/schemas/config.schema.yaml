@@ -1,0 +1,143 @@
+$schema: "http://json-schema.org/draft-07/schema#"
+description: >
+  wsrl study configuration. Every key is required unless marked optional; there are no
+  hidden defaults in the code. The `methods` entries are completed at load time with
+  each method module's own option schema (wsrl/methods/*.py), so a method's options are
+  declared next to its code.
+type: object
+additionalProperties: false
+required: [device, torch_threads, seeds, sources, phases, evaluation, td3, demonstrations, bc, envs, methods]
+definitions:
+  positive_int: {type: integer, minimum: 1}
+  non_negative_int: {type: integer, minimum: 0}
+  probability: {type: number, minimum: 0, maximum: 1}
+  positive_number: {type: number, exclusiveMinimum: 0}
+  method_name: {type: string, pattern: "^[a-z][a-z0-9_]*$"}
+properties:
+  device:
+    description: torch device of every training job ("cpu", "cuda", "cuda:1", ...)
+    type: string
+    pattern: "^(cpu|cuda(:[0-9]+)?)$"
+  torch_threads:
+    description: torch intra-op threads per job; parallelism comes from Snakemake jobs
+    $ref: "#/definitions/positive_int"
+  seeds:
+    description: seeds of every warm-start run and of the TD3-from-scratch baseline
+    type: array
+    items: {$ref: "#/definitions/non_negative_int"}
+    minItems: 1
+    uniqueItems: true
+  sources:
+    description: behavioural policy a warm-start run starts from (bc = cloned actor, expert = the expert's own actor)
+    type: array
+    items: {enum: [bc, expert]}
+    minItems: 1
+    uniqueItems: true
+  phases:
+    description: warm-start run phases (protocol.md); steps are environment steps from the run's start
+    type: object
+    additionalProperties: false
+    required: [collection_steps, critic_only_steps, total_steps]
+    properties:
+      collection_steps: {$ref: "#/definitions/positive_int"}
+      critic_only_steps: {$ref: "#/definitions/non_negative_int"}
+      total_steps: {$ref: "#/definitions/positive_int"}
+  evaluation:
+    type: object
+    additionalProperties: false
+    required: [every_steps, episodes]
+    properties:
+      every_steps: {$ref: "#/definitions/positive_int"}
+      episodes: {$ref: "#/definitions/positive_int"}
+  td3:
+    description: TD3 hyperparameters, shared by experts, the from-scratch baseline and every off-policy method
+    type: object
+    additionalProperties: false
+    required: [hidden_sizes, batch_size, actor_lr, critic_lr, discount, tau, policy_noise, noise_clip,
+               policy_delay, exploration_noise, buffer_size, random_steps]
+    properties:
+      hidden_sizes:
+        type: array
+        items: {$ref: "#/definitions/positive_int"}
+        minItems: 1
+      batch_size: {$ref: "#/definitions/positive_int"}
+      actor_lr: {$ref: "#/definitions/positive_number"}
+      critic_lr: {$ref: "#/definitions/positive_number"}
+      discount: {$ref: "#/definitions/probability"}
+      tau: {$ref: "#/definitions/probability"}
+      policy_noise: {type: number, minimum: 0}
+      noise_clip: {type: number, minimum: 0}
+      policy_delay: {$ref: "#/definitions/positive_int"}
+      exploration_noise: {type: number, minimum: 0}
+      buffer_size: {$ref: "#/definitions/positive_int"}
+      random_steps:
+        description: uniform-random steps before updates start, for TD3 from scratch (experts and baseline)
+        $ref: "#/definitions/non_negative_int"
+  demonstrations:
+    type: object
+    additionalProperties: false
+    required: [episodes, exploration_noise]
+    properties:
+      episodes: {$ref: "#/definitions/positive_int"}
+      exploration_noise: {type: number, minimum: 0}
+  bc:
+    type: object
+    additionalProperties: false
+    required: [lr, batch_size, steps, seed]
+    properties:
+      lr: {$ref: "#/definitions/positive_number"}
+      batch_size: {$ref: "#/definitions/positive_int"}
+      steps: {$ref: "#/definitions/positive_int", description: default BC steps; an env may override}
+      seed: {$ref: "#/definitions/non_negative_int"}
+  envs:
+    description: environments of the study, by gymnasium id
+    type: object
+    minProperties: 1
+    propertyNames: {enum: [HalfCheetah-v5, Hopper-v5, Ant-v5, Humanoid-v5, FetchPush-v4, FetchSlide-v4, FetchPickAndPlace-v4]}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [expert]
+      properties:
+        expert:
+          oneOf:
+            - type: object
+              description: TD3 expert trained from scratch, snapshotted at each target level
+              additionalProperties: false
+              required: [kind, seed, levels, max_steps]
+              properties:
+                kind: {const: td3}
+                seed: {$ref: "#/definitions/non_negative_int", description: seed of the TD3 run whose snapshots are the experts}
+                levels:
+                  description: target evaluation returns; an expert is the first evaluation at or above each
+                  type: array
+                  items: {type: number}
+                  minItems: 1
+                  uniqueItems: true
+                max_steps: {$ref: "#/definitions/positive_int", description: budget to reach every level; the run fails past it}
+            - type: object
+              description: hand-written scripted expert (Fetch tasks)
+              additionalProperties: false
+              required: [kind]
+              properties:
+                kind: {const: scripted}
+        max_episode_steps:
+          description: optional time limit override (Fetch uses 100; smoke configs shorten MuJoCo episodes)
+          $ref: "#/definitions/positive_int"
+        bc_steps: {$ref: "#/definitions/positive_int", description: optional override of bc.steps}
+        demo_episodes: {$ref: "#/definitions/positive_int", description: optional override of demonstrations.episodes}
+        methods:
+          description: optional subset of `methods` run on this env (default every configured method)
+          type: array
+          items: {$ref: "#/definitions/method_name"}
+          uniqueItems: true
+        sources:
+          description: optional subset of `sources` for this env
+          type: array
+          items: {enum: [bc, expert]}
+          minItems: 1
+          uniqueItems: true
+  methods:
+    description: methods of the study and their alpha grids; options per method come from its module
+    type: object
+    minProperties: 1

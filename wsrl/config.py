@@ -1,0 +1,211 @@
+"""Study configuration: loading, schema validation with errors that name the key, merging.
+
+The schema lives in workflow/schemas/config.schema.yaml; each method module adds the
+schema of its own options. Validation runs when the Snakefile is parsed (before any job
+starts) and again in every CLI stage, so a hand-run stage gets the same errors.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import yaml
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A config key is unknown, missing, or has a bad value. The message names the key."""
+
+
+def deep_merge(base: dict, override: dict) -> dict:
+    """Merge like Snakemake merges several --configfile: nested dicts key by key, the rest replaced."""
+    merged = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = deep_merge(merged[key], value)
+        else:
+            merged[key] = copy.deepcopy(value)
+    return merged
+
+
+def load_files(paths: list[str | Path]) -> dict:
+    config: dict = {}
+    for path in paths:
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"config file not found: {path}")
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
+        if not isinstance(data, dict):
+            raise ConfigError(f"config file {path} must hold a mapping at the top level")
+        config = deep_merge(config, data)
+    return config
+
+
+def schema() -> dict:
+    """The study schema, with each registered method's options filled in."""
+    from wsrl import methods
+
+    base = yaml.safe_load(SCHEMA_PATH.read_text())
+    method_props = {}
+    for name, method in methods.registry().items():
+        props = dict(method.options)
+        if method.alpha is not None:
+            props["alphas"] = {
+                "description": method.alpha,
+                "type": "array",
+                "items": {"type": "number"},
+                "minItems": 1,
+                "uniqueItems": True,
+            }
+        method_props[name] = {
+            "type": "object",
+            "description": method.summary,
+            "additionalProperties": False,
+            "required": sorted(props),
+            "properties": props,
+        }
+    base["properties"]["methods"]["properties"] = method_props
+    base["properties"]["methods"]["additionalProperties"] = False
+    return base
+
+
+def _key(path) -> str:
+    out = "config"
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else f".{part}"
+    return out
+
+
+def _describe(error: jsonschema.ValidationError) -> str:
+    where = _key(error.absolute_path)
+    if error.validator == "additionalProperties":
+        allowed = sorted(error.schema.get("properties", {}))
+        extra = sorted(set(error.instance) - set(allowed))
+        keys = ", ".join(f"{where}.{k}" for k in extra)
+        hint = f"; allowed keys: {', '.join(allowed)}" if allowed else ""
+        return f"unknown key {keys}{hint}"
+    if error.validator == "required":
+        missing = [k for k in error.validator_value if k not in error.instance]
+        return "missing key " + ", ".join(f"{where}.{k}" for k in missing)
+    if error.validator == "propertyNames":
+        return f"{where}: key {error.instance!r} is not allowed ({error.message})"
+    if error.validator == "oneOf":
+        # Report the closest branch (the one whose `kind` matches) rather than "not valid under any".
+        kind = error.instance.get("kind") if isinstance(error.instance, dict) else None
+        for sub in error.context:
+            branch_kind = error.validator_value[sub.schema_path[0]]["properties"]["kind"]["const"]
+            if branch_kind == kind:
+                return _describe(sub)
+        kinds = [b["properties"]["kind"]["const"] for b in error.validator_value]
+        return f"{where}.kind must be one of {kinds} (got {kind!r})"
+    return f"{where}: {error.message}"
+
+
+def validate(config: dict) -> dict:
+    """Raise ConfigError naming the first bad key; return the config unchanged when valid."""
+    validator = jsonschema.Draft7Validator(schema())
+    errors = sorted(validator.iter_errors(config), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
+    if errors:
+        messages = [_describe(e) for e in errors]
+        raise ConfigError("invalid config:\n  " + "\n  ".join(messages))
+    _check_semantics(config)
+    return config
+
+
+def _check_semantics(config: dict) -> None:
+    from wsrl import methods
+
+    problems = []
+    phases, td3 = config["phases"], config["td3"]
+    pre_policy = phases["collection_steps"] + phases["critic_only_steps"]
+    if phases["total_steps"] <= pre_policy:
+        problems.append(
+            f"config.phases.total_steps ({phases['total_steps']}) must exceed collection_steps + "
+            f"critic_only_steps ({pre_policy}): a run needs a policy phase"
+        )
+    if phases["collection_steps"] < td3["batch_size"]:
+        problems.append(f"config.phases.collection_steps must be at least config.td3.batch_size ({td3['batch_size']})")
+    if td3["random_steps"] < td3["batch_size"]:
+        problems.append(f"config.td3.random_steps must be at least config.td3.batch_size ({td3['batch_size']})")
+    for env, env_cfg in config["envs"].items():
+        where = f"config.envs.{env}"
+        for i, name in enumerate(env_cfg.get("methods", [])):
+            if name not in config["methods"]:
+                problems.append(f"{where}.methods[{i}]: {name!r} is not configured under config.methods")
+        for i, source in enumerate(env_cfg.get("sources", [])):
+            if source not in config["sources"]:
+                problems.append(f"{where}.sources[{i}]: {source!r} is not in config.sources")
+        if env_cfg["expert"]["kind"] == "scripted":
+            for name in env_methods(config, env):
+                if methods.get(name).needs_expert_critic:
+                    problems.append(
+                        f"{where}.methods: {name!r} loads the expert's critic or buffer, and this env's "
+                        f"expert is scripted (no critic); list the env's methods without it"
+                    )
+                if methods.get(name).from_scratch:
+                    problems.append(
+                        f"{where}.methods: {name!r} (TD3 from scratch) runs on envs with a TD3 expert only"
+                    )
+            if "expert" in env_sources(config, env):
+                problems.append(
+                    f"{where}.sources: source 'expert' needs a neural expert actor; this env's expert is "
+                    f"scripted, so set {where}.sources to [bc]"
+                )
+        else:
+            levels = env_cfg["expert"]["levels"]
+            if sorted(levels) != list(levels):
+                problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")
+    if problems:
+        raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
+
+
+def env_methods(config: dict, env: str) -> list[str]:
+    return list(config["envs"][env].get("methods", config["methods"]))
+
+
+def env_sources(config: dict, env: str) -> list[str]:
+    return list(config["envs"][env].get("sources", config["sources"]))
+
+
+def load(paths: list[str | Path]) -> dict:
+    return validate(load_files(paths))
+
+
+def digest(config: dict) -> str:
+    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
+
+
+def dump_resolved(config: dict, directory: str | Path) -> Path:
+    """Write the resolved config under a content-addressed name (jobs read it; no rule owns it)."""
+    from wsrl.io import save_yaml
+
+    path = Path(directory) / f"config-{digest(config)}.yaml"
+    if not path.exists():
+        save_yaml(config, path)
+    return path
+
+
+def expert_level_tags(config: dict, env: str) -> list[str]:
+    expert = config["envs"][env]["expert"]
+    if expert["kind"] == "scripted":
+        return ["scripted"]
+    return [format_number(level) for level in expert["levels"]]
+
+
+def format_number(value: float) -> str:
+    """Compact, reversible tag for a level or α in paths: 4000 -> '4000', 1e-4 -> '0.0001'."""
+    return f"{value:g}"
+
+
+def env_setting(config: dict, env: str, key: str, default_section: str, default_key: str) -> Any:
+    return config["envs"][env].get(key, config[default_section][default_key])

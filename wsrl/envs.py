@@ -1,0 +1,90 @@
+"""Environment factory: MuJoCo v5 locomotion and Fetch v4 manipulation tasks.
+
+Fetch observations are dicts; the agent sees `observation` concatenated with
+`desired_goal` (protocol.md), with the sparse reward and 100-step episodes.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+MUJOCO_ENVS = ("HalfCheetah-v5", "Hopper-v5", "Ant-v5", "Humanoid-v5")
+FETCH_ENVS = ("FetchPush-v4", "FetchSlide-v4", "FetchPickAndPlace-v4")
+FETCH_EPISODE_STEPS = 100
+
+
+def is_fetch(env_id: str) -> bool:
+    return env_id in FETCH_ENVS
+
+
+def _register_robotics() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import gymnasium_robotics
+
+    gym.register_envs(gymnasium_robotics)
+
+
+class FlattenGoal(gym.ObservationWrapper):
+    """Fetch dict observation -> concat(observation, desired_goal), float64 like MuJoCo envs."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        spaces = env.observation_space
+        dim = spaces["observation"].shape[0] + spaces["desired_goal"].shape[0]
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (dim,), np.float64)
+
+    def observation(self, observation):
+        return np.concatenate([observation["observation"], observation["desired_goal"]])
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    env_id: str
+    obs_dim: int
+    act_dim: int
+    action_low: np.ndarray
+    action_high: np.ndarray
+    max_episode_steps: int
+
+
+def make_env(env_id: str, max_episode_steps: int | None = None) -> gym.Env:
+    if env_id not in MUJOCO_ENVS + FETCH_ENVS:
+        raise ValueError(f"unsupported env {env_id!r}; supported: {', '.join(MUJOCO_ENVS + FETCH_ENVS)}")
+    if is_fetch(env_id):
+        _register_robotics()
+        env = gym.make(env_id, max_episode_steps=max_episode_steps or FETCH_EPISODE_STEPS)
+        return FlattenGoal(env)
+    if max_episode_steps is None:
+        return gym.make(env_id)
+    return gym.make(env_id, max_episode_steps=max_episode_steps)
+
+
+def env_spec(env: gym.Env) -> EnvSpec:
+    space = env.action_space
+    return EnvSpec(
+        env_id=env.spec.id,
+        obs_dim=int(env.observation_space.shape[0]),
+        act_dim=int(space.shape[0]),
+        action_low=space.low.astype(np.float32),
+        action_high=space.high.astype(np.float32),
+        max_episode_steps=int(env.spec.max_episode_steps),
+    )
+
+
+def eval_seeds(run_seed: int, episodes: int) -> list[int]:
+    """Fixed initial states for evaluation, separate from training (authors: seed + 100).
+
+    Every evaluation of a run uses the same episodes, so successive evaluations (and runs
+    of different methods with the same seed) are compared on identical starts.
+    """
+    return [int(s) for s in np.random.SeedSequence([run_seed, 100]).generate_state(episodes)]
+
+
+def training_seed(run_seed: int, stream: int) -> int:
+    """Seed of a training env reset; `stream` separates the run's start from the policy-phase fork."""
+    return int(np.random.SeedSequence([run_seed, stream]).generate_state(1)[0])

@@ -1,0 +1,166 @@
+"""The off-policy training loop shared by expert training, critic pretraining and warm-start runs.
+
+A run is a sequence of phases over environment steps (protocol.md):
+  collection   [0, collection_end)            act, fill the buffer, no updates
+  critic_only  [collection_end, critic_end)   critic updates, actor frozen
+  policy       [critic_end, total)            critic and delayed actor updates
+TD3 from scratch collects with uniform-random actions and has no critic-only phase; a
+warm-start run collects with its (behavioural) actor plus exploration noise.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import torch
+
+from wsrl.buffer import ReplayBuffer
+from wsrl.envs import training_seed
+from wsrl.evaluation import Evaluator
+from wsrl.td3 import TD3
+
+COLLECTION, CRITIC_ONLY, POLICY = "collection", "critic_only", "policy"
+PHASES = (COLLECTION, CRITIC_ONLY, POLICY)
+
+# Env-reset streams of a run's training env: its start, and the fork into the policy phase.
+START_STREAM, FORK_STREAM = 0, 1
+
+
+@dataclass(frozen=True)
+class Phases:
+    collection_end: int
+    critic_only_end: int
+    total: int
+    random_collection: bool
+
+    @classmethod
+    def warm_start(cls, phases: dict) -> "Phases":
+        collection = phases["collection_steps"]
+        return cls(collection, collection + phases["critic_only_steps"], phases["total_steps"], False)
+
+    @classmethod
+    def from_scratch(cls, random_steps: int, total: int) -> "Phases":
+        return cls(random_steps, random_steps, total, True)
+
+    def phase(self, step: int) -> str:
+        """Phase of the training step with 0-based index `step`."""
+        if step < self.collection_end:
+            return COLLECTION
+        return CRITIC_ONLY if step < self.critic_only_end else POLICY
+
+    def phase_after(self, steps_done: int) -> str:
+        """Phase label of an evaluation after `steps_done` steps: that of the last step taken."""
+        return self.phase(max(steps_done - 1, 0))
+
+
+class OffPolicyRun:
+    """One run's mutable state between environment steps; `advance` moves it forward."""
+
+    def __init__(self, agent: TD3, env, buffer: ReplayBuffer, phases: Phases, evaluator: Evaluator,
+                 run_seed: int, eval_every: int, label: str = "run"):
+        self.agent, self.env, self.buffer, self.phases = agent, env, buffer, phases
+        self.evaluator, self.eval_every, self.label = evaluator, eval_every, label
+        self.run_seed = run_seed
+        self.rng = np.random.default_rng([run_seed, 7])  # exploration noise and random actions
+        self.step = 0
+        self.rows: list[dict] = []
+        self.episode_return, self.last_episode_return, self.episodes = 0.0, math.nan, 0
+        self.started = time.perf_counter()
+        self.elapsed_before = 0.0  # wall seconds of the stages this run was forked from
+        spec = agent.spec
+        self.low, self.high = spec.action_low, spec.action_high
+        self.noise_scale = agent.hp.exploration_noise * (spec.action_high - spec.action_low) / 2
+        self.obs = None
+
+    # --- environment ----------------------------------------------------------------------------
+    def reset_env(self, stream: int) -> None:
+        self.obs, _ = self.env.reset(seed=training_seed(self.run_seed, stream))
+        self.episode_return = 0.0
+
+    def _action(self, phase: str) -> np.ndarray:
+        if phase == COLLECTION and self.phases.random_collection:
+            return self.rng.uniform(self.low, self.high).astype(np.float32)
+        action = self.agent.act(self.obs) + self.rng.normal(0.0, self.noise_scale)
+        return np.clip(action, self.low, self.high).astype(np.float32)
+
+    # --- the loop ---------------------------------------------------------------------------------
+    def advance(self, until: int, on_eval: Callable[[dict], None] | None = None) -> None:
+        """Step the env and update the agent until `until` steps are done (evaluating on schedule)."""
+        if self.step == 0 and not self.rows:
+            self._evaluate(on_eval)
+        batch_size = self.agent.hp.batch_size
+        while self.step < until:
+            phase = self.phases.phase(self.step)
+            action = self._action(phase)
+            next_obs, reward, terminated, truncated, _ = self.env.step(action)
+            self.buffer.add(self.obs, action, reward, next_obs, terminated)
+            self.episode_return += reward
+            self.obs = next_obs
+            if terminated or truncated:
+                self.last_episode_return, self.episodes = self.episode_return, self.episodes + 1
+                self.obs, _ = self.env.reset()
+                self.episode_return = 0.0
+            if phase != COLLECTION:
+                batch = self.buffer.sample(batch_size, self.agent.generator)
+                self.agent.update(batch, update_policy=phase == POLICY)
+            self.step += 1
+            if self.step % self.eval_every == 0:
+                self._evaluate(on_eval)
+
+    def _evaluate(self, on_eval) -> None:
+        result = self.evaluator(self.agent.act_batch)
+        logged = self.agent.log.pop()
+        row = {
+            "step": self.step,
+            "phase": self.phases.phase_after(self.step),
+            "return_mean": result.return_mean,
+            "return_std": result.return_std,
+            "success_rate": result.success_rate,
+            "alpha_effective": self.agent.current_alpha(),
+            "confidence_p": logged.get("confidence_p", math.nan),
+            "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
+            "critic_loss": logged.get("critic_loss", math.nan),
+            "wall_seconds": self.elapsed_before + time.perf_counter() - self.started,
+        }
+        self.rows.append(row)
+        elapsed = time.perf_counter() - self.started
+        print(
+            f"[{self.label}] step {self.step:>8d}/{self.phases.total} {row['phase']:<11s} "
+            f"eval {row['return_mean']:10.1f} ± {row['return_std']:7.1f}  "
+            f"train-ep {self.last_episode_return:10.1f}  critic-loss {row['critic_loss']:10.4g}  "
+            f"α {row['alpha_effective']:.3g}  {elapsed:7.0f}s",
+            flush=True,
+            file=sys.stdout,
+        )
+        if on_eval is not None:
+            on_eval(row)
+
+    # --- fork support -------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {
+            "step": self.step,
+            "rows": list(self.rows),
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "agent": self.agent.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "episodes": self.episodes,
+            "last_episode_return": self.last_episode_return,
+            "wall_seconds": self.elapsed_before + time.perf_counter() - self.started,
+        }
+
+    def load_state_dict(self, state: dict, source: str) -> None:
+        self.step = state["step"]
+        self.rows = list(state["rows"])
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        self.agent.load_state_dict(state["agent"], source)
+        self.buffer.load_state_dict(state["buffer"], source)
+        self.episodes, self.last_episode_return = state["episodes"], state["last_episode_return"]
+        self.elapsed_before = state["wall_seconds"]
+        self.started = time.perf_counter()

@@ -1,0 +1,63 @@
+"""Warm-start methods. Each module in this package states how one method differs from TD3.
+
+A module defines `METHOD = Method(...)`; the registry below finds it, the config schema
+gains its options, and the DAG its runs. Adding a method means adding a module here and
+an entry under `methods:` in the config; nothing else.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass, field
+from functools import cache
+from typing import Any, Callable
+
+# Parts of an expert a run may copy before it starts.
+ACTOR, CRITIC, BUFFER = "actor", "critic", "buffer"
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    summary: str
+    # Agent class (a TD3 subclass) built as agent(env_spec, td3_config, alpha, options, device, seed).
+    agent: Callable[..., Any] | None
+    # What the run copies from the behavioural policy / expert before step 0.
+    loads: tuple[str, ...] = (ACTOR,)
+    # Meaning of the method's α grid; None when the method has no α.
+    alpha: str | None = None
+    # JSON-schema properties of the method's own options (all required in the config).
+    options: dict = field(default_factory=dict)
+    # True when the method changes the critic's update (or the collection policy) before the
+    # policy phase: then its collection and critic-only phases cannot be shared with ws_td3's.
+    changes_pretraining: bool = False
+    # True for TD3 from scratch: its runs are the expert-training runs (no behavioural policy).
+    from_scratch: bool = False
+    # Runner for methods that are not off-policy TD3 variants (on-policy PPO); None = TD3 loop.
+    runner: Callable[..., Any] | None = None
+
+    @property
+    def needs_expert_critic(self) -> bool:
+        return CRITIC in self.loads or BUFFER in self.loads
+
+
+@cache
+def registry() -> dict[str, Method]:
+    methods: dict[str, Method] = {}
+    for info in pkgutil.iter_modules(__path__):
+        module = importlib.import_module(f"{__name__}.{info.name}")
+        method = getattr(module, "METHOD", None)
+        if method is None:
+            continue  # a helper module (shared math), not a method
+        if method.name in methods:
+            raise RuntimeError(f"two modules define method {method.name!r}")
+        methods[method.name] = method
+    return dict(sorted(methods.items()))
+
+
+def get(name: str) -> Method:
+    methods = registry()
+    if name not in methods:
+        raise KeyError(f"unknown method {name!r}; known: {', '.join(methods)}")
+    return methods[name]

@@ -1,0 +1,1 @@
+"""Pipeline stages, one module per Snakemake rule family."""

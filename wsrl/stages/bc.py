@@ -1,0 +1,88 @@
+"""Stage `bc`: behaviour cloning on the demonstrations (protocol.md).
+
+A deterministic actor of the TD3 architecture regresses the demonstrated actions (MSE),
+Adam with lr `bc.lr`, batch `bc.batch_size`, `bc.steps` steps (an env may override:
+protocol.md uses 5,000 for HalfCheetah and 50,000 elsewhere). It is evaluated like every
+run, and the result goes to bc.json next to the actor.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from wsrl import grid
+from wsrl.config import env_setting
+from wsrl.evaluation import Evaluator
+from wsrl.io import CheckpointError, save_json, save_torch
+from wsrl.nets import Actor
+from wsrl.stages.common import make_training_env, max_episode_steps, record_config, setup_torch
+
+
+def load_demonstrations(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"demonstrations not found: {path}")
+    try:
+        with np.load(path) as data:
+            demos = {key: data[key] for key in data.files}
+    except Exception as exc:
+        raise CheckpointError(f"demonstrations {path} are unreadable ({type(exc).__name__}: {exc})") from exc
+    missing = {"obs", "action", "reward", "next_obs", "terminated", "truncated", "episode"} - set(demos)
+    if missing:
+        raise CheckpointError(f"demonstrations {path} lack {sorted(missing)}")
+    return demos
+
+
+def run(config: dict, env_id: str, level: str) -> None:
+    device = setup_torch(config)
+    seed = config["bc"]["seed"]
+    torch.manual_seed(seed)
+    generator = torch.Generator(device=device).manual_seed(seed)
+    _, spec = make_training_env(config, env_id)
+    demos = load_demonstrations(grid.DEMOS.format(env=env_id, level=level))
+    obs = torch.as_tensor(demos["obs"], device=device)
+    actions = torch.as_tensor(demos["action"], device=device)
+    if obs.shape[1] != spec.obs_dim or actions.shape[1] != spec.act_dim:
+        raise CheckpointError(f"demonstrations for {env_id}/{level} have shapes {tuple(obs.shape)}, "
+                              f"{tuple(actions.shape)}; the env needs obs {spec.obs_dim}, action {spec.act_dim}")
+    hidden = list(config["td3"]["hidden_sizes"])
+    actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(device)
+    optimizer = torch.optim.Adam(actor.parameters(), lr=config["bc"]["lr"], foreach=True)
+    steps = env_setting(config, env_id, "bc_steps", "bc", "steps")
+    batch = config["bc"]["batch_size"]
+    running = torch.zeros((), device=device)
+    for step in range(1, steps + 1):
+        index = torch.randint(0, obs.shape[0], (batch,), generator=generator, device=device)
+        loss = (actor(obs[index]) - actions[index]).square().mean()
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+        running += loss.detach()
+        if step % max(1, steps // 10) == 0:
+            print(f"bc {env_id} level {level}: step {step}/{steps}, mse {float(running) / max(1, steps // 10):.5f}",
+                  flush=True)
+            running.zero_()
+    with torch.no_grad():
+        full_mse = float((actor(obs) - actions).square().mean())
+
+    evaluator = Evaluator(env_id, seed, config["evaluation"]["episodes"], max_episode_steps(config, env_id))
+    with torch.no_grad():
+        result = evaluator(lambda o: actor(torch.as_tensor(o, dtype=torch.float32, device=device)).cpu().numpy())
+    evaluator.close()
+    print(f"bc {env_id} level {level}: eval return {result.return_mean:.1f} ± {result.return_std:.1f} "
+          f"(demonstrations: {demos['episode_return'].mean():.1f})", flush=True)
+
+    save_torch({"actor": actor.state_dict(), "obs_dim": spec.obs_dim, "act_dim": spec.act_dim,
+                "hidden_sizes": hidden, "env": env_id, "level": level},
+               grid.BC_ACTOR.format(env=env_id, level=level))
+    save_json({"env": env_id, "level": level, "steps": steps, "train_mse": full_mse,
+               "return_mean": result.return_mean, "return_std": result.return_std,
+               "success_rate": None if np.isnan(result.success_rate) else result.success_rate,
+               "demonstration_return_mean": float(demos["episode_return"].mean()),
+               "transitions": int(obs.shape[0])},
+              grid.BC_REPORT.format(env=env_id, level=level))
+    record_config(Path(grid.BC_ACTOR.format(env=env_id, level=level)).parent, "bc",
+                  {"env": env_id, "level": level}, config)

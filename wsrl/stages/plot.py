@@ -1,0 +1,209 @@
+"""Stage `plot`: the paper's figures (PNG) and Table I (Markdown, LaTeX, CSV).
+
+Learning curves show the median over seeds with the inter-quartile band. A figure is
+built when the config has the methods it compares (`figure_names`); panels are one
+per env x expert level x behavioural source.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+import seaborn as sns  # noqa: E402
+
+from wsrl import grid  # noqa: E402
+from wsrl.config import env_methods  # noqa: E402
+from wsrl.io import atomic_path, load_parquet, save_text  # noqa: E402
+from wsrl.metrics import pareto_front  # noqa: E402
+from wsrl.stages.common import record_config  # noqa: E402
+
+FIGURES_DIR = "results/figures"
+TABLES_DIR = "results/tables"
+TABLE_FORMATS = ("md", "tex", "csv")
+
+
+def _configured(config: dict) -> set[str]:
+    return {m for env in config["envs"] for m in env_methods(config, env)}
+
+
+def _max_levels(config: dict) -> int:
+    return max(len(grid.levels(config, env)) for env in config["envs"])
+
+
+# name -> (title, predicate on the config)
+FIGURES = {
+    "fig1_warmstart_variants": ("Warm start with actor / + critic / + critic and buffer (Fig 1)",
+                                lambda c: {"ws_td3"} <= _configured(c) and bool({"ws_td3_q", "ws_td3_qbuf"} & _configured(c))),
+    "fig2_expert_levels": ("WS-TD3 from experts of different levels (Fig 2)",
+                           lambda c: "ws_td3" in _configured(c) and _max_levels(c) > 1),
+    "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)",
+                           lambda c: {"ws_td3", "td3"} <= _configured(c)),
+    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", lambda c: "ccl_pqd" in _configured(c)),
+    "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)", lambda c: True),
+}
+
+
+def figure_names(config: dict) -> list[str]:
+    return [name for name, (_, wanted) in FIGURES.items() if wanted(config)]
+
+
+def figure_paths(config: dict) -> list[str]:
+    return [f"{FIGURES_DIR}/{name}.png" for name in figure_names(config)]
+
+
+def table_paths() -> list[str]:
+    return [f"{TABLES_DIR}/table1.{fmt}" for fmt in TABLE_FORMATS]
+
+
+def label(method: str, alpha: float) -> str:
+    return method if math.isnan(alpha) else f"{method} α={alpha:g}"
+
+
+def _with_labels(curves: pd.DataFrame) -> pd.DataFrame:
+    curves = curves.copy()
+    curves["label"] = [label(m, a) for m, a in zip(curves["method"], curves["alpha"])]
+    return curves
+
+
+def _panels(runs: pd.DataFrame, td3: pd.DataFrame) -> pd.DataFrame:
+    """One panel per env x level x source; the TD3 baseline is drawn in each panel of its env."""
+    runs = runs.assign(panel=runs["env"] + " | expert " + runs["expert_level"] + " | " + runs["source"])
+    baseline = [td3[td3["env"] == env].assign(panel=panel)
+                for env, panel in runs[["env", "panel"]].drop_duplicates().itertuples(index=False)]
+    return pd.concat([runs, *baseline], ignore_index=True)
+
+
+def _save(fig, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path,
+                    by_level: bool = False) -> None:
+    data = _with_labels(curves[curves["method"].isin(methods)])
+    runs, td3 = data[data["method"] != "td3"], data[data["method"] == "td3"]
+    if by_level:  # one panel per env x source, expert level as hue
+        data = runs.assign(panel=runs["env"] + " | " + runs["source"])
+    else:
+        data = _panels(runs, td3)
+    grid_ = sns.relplot(data=data, x="step", y="return_mean", hue=hue, col="panel", kind="line",
+                        estimator="median", errorbar=("pi", 50), col_wrap=min(3, data["panel"].nunique()),
+                        height=3.2, aspect=1.35, facet_kws={"sharey": False, "sharex": False})
+    grid_.set_titles("{col_name}", size=8)
+    grid_.set_axis_labels("environment steps", "evaluation return")
+    grid_.figure.suptitle(title + " — median and IQR over seeds", y=1.02, size=10)
+    _save(grid_.figure, path)
+
+
+def pareto(summary: pd.DataFrame, path: Path) -> None:
+    runs = summary[summary["method"] != "td3"]
+    runs = runs.assign(panel=runs["env"] + " | expert " + runs["expert_level"] + " | " + runs["source"])
+    panels = sorted(runs["panel"].unique())
+    cols = min(3, len(panels))
+    rows = math.ceil(len(panels) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
+    palette = dict(zip(sorted(runs["method"].unique()), sns.color_palette("tab10", runs["method"].nunique())))
+    for ax, panel in zip(axes.flat, panels):
+        points = runs[runs["panel"] == panel].reset_index(drop=True)
+        on_front = pareto_front(points["max_drop"], points["max_performance"])
+        front = points[on_front].sort_values("max_drop")
+        ax.step(front["max_drop"], front["max_performance"], where="post", color="0.6", lw=1.2, zorder=1,
+                label="Pareto front")
+        for method, group in points.groupby("method"):
+            ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], label=method, zorder=2,
+                       edgecolor="black", linewidth=0.4)
+        for row, is_front in zip(points.itertuples(), on_front):
+            text = "" if math.isnan(row.alpha) else f"{row.alpha:g}"
+            ax.annotate(text, (row.max_drop, row.max_performance), fontsize=6, xytext=(3, 3),
+                        textcoords="offset points", weight="bold" if is_front else "normal")
+        ax.set_title(panel, size=8)
+        ax.set_xlabel("max drop  −(m₀ − min m)  (0 is best)")
+        ax.set_ylabel("max performance  max m")
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
+    fig.suptitle("Max drop vs max performance per method × α (Fig 12); labels are α", y=1.08, size=10)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+TABLE_COLUMNS = {
+    "env": "Env", "expert_level": "Expert", "source": "Source", "method": "Method", "alpha": "α",
+    "min_return": "Min", "max_return": "Max", "avg_return": "Avg",
+    "var_95": "VaR (95)", "var_99": "VaR (99)", "var_99.9": "VaR (99.9)",
+    "cvar_95": "CVaR (95)", "cvar_99": "CVaR (99)", "cvar_99.9": "CVaR (99.9)", "n_seeds": "Seeds",
+}
+
+
+def table_one(summary: pd.DataFrame) -> pd.DataFrame:
+    """Table I: one row per env x expert level x source x method x α (TD3 listed once per env)."""
+    table = summary[list(TABLE_COLUMNS)].sort_values(["env", "expert_level", "source", "method", "alpha"])
+    return table.rename(columns=TABLE_COLUMNS).reset_index(drop=True)
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return "" if math.isnan(value) else (f"{value:g}" if abs(value) < 1e-2 and value != 0 else f"{value:.1f}")
+    return str(value)
+
+
+def _alpha_cell(value: float) -> str:
+    return "" if math.isnan(value) else f"{value:g}"
+
+
+def table_markdown(table: pd.DataFrame) -> str:
+    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
+    for row in table.itertuples(index=False):
+        cells = [_alpha_cell(v) if c == "α" else _cell(v) for c, v in zip(table.columns, row)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table_latex(table: pd.DataFrame) -> str:
+    def escape(text: str) -> str:
+        return text.replace("_", r"\_").replace("%", r"\%").replace("α", r"$\alpha$")
+
+    lines = [r"\begin{tabular}{" + "l" * 5 + "r" * (len(table.columns) - 5) + "}", r"\toprule",
+             " & ".join(escape(c) for c in table.columns) + r" \\", r"\midrule"]
+    for row in table.itertuples(index=False):
+        cells = [_alpha_cell(v) if c == "α" else _cell(v) for c, v in zip(table.columns, row)]
+        lines.append(" & ".join(escape(c) for c in cells) + r" \\")
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines) + "\n"
+
+
+def run(config: dict) -> None:
+    sns.set_theme(style="whitegrid", context="paper")
+    curves = load_parquet(grid.CURVES, what="curves table")
+    summary = load_parquet(grid.SUMMARY, what="summary table")
+    figures = Path(FIGURES_DIR)
+    for name in figure_names(config):
+        title, _ = FIGURES[name]
+        path = figures / f"{name}.png"
+        if name == "fig1_warmstart_variants":
+            learning_curves(curves, ["ws_td3", "ws_td3_q", "ws_td3_qbuf"], "label", title, path)
+        elif name == "fig2_expert_levels":
+            learning_curves(curves, ["ws_td3"], "expert_level", title, path, by_level=True)
+        elif name == "fig3_ws_vs_scratch":
+            learning_curves(curves, ["ws_td3", "td3"], "label", title, path)
+        elif name == "fig11_ccl_pqd":
+            learning_curves(curves, ["ccl_pqd", "ws_td3", "td3"], "label", title, path)
+        elif name == "fig12_pareto":
+            pareto(summary, path)
+        print(f"wrote {path}", flush=True)
+    table = table_one(summary)
+    save_text(table_markdown(table), f"{TABLES_DIR}/table1.md")
+    save_text(table_latex(table), f"{TABLES_DIR}/table1.tex")
+    with atomic_path(f"{TABLES_DIR}/table1.csv") as tmp:
+        table.to_csv(tmp, index=False)
+    record_config(figures, "plot", {"figures": figure_names(config)}, config)
+    print(f"wrote Table I ({len(table)} rows) as {', '.join(TABLE_FORMATS)}", flush=True)

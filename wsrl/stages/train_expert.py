@@ -1,0 +1,86 @@
+"""Stage `train-expert`: TD3 from scratch on one env and seed.
+
+The first time the evaluation return reaches each configured level, the run snapshots
+actor, critic (with targets and optimiser state) and the replay buffer. One run serves
+every level of an env, and its learning curve is the "TD3 from scratch" baseline: the
+run goes on until every level is reached and, when the baseline is configured, until
+the warm-start runs' length. A level not reached within `expert.max_steps` fails the
+stage, naming the best return reached.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from wsrl import grid
+from wsrl.buffer import ReplayBuffer
+from wsrl.config import env_methods, format_number
+from wsrl.evaluation import Evaluator
+from wsrl.io import atomic_path, save_parquet, save_torch
+from wsrl.loop import START_STREAM, OffPolicyRun, Phases
+from wsrl.stages.common import StageError, build_agent, make_training_env, max_episode_steps, record_config, setup_torch
+from wsrl.tables import curve_frame
+
+
+def plan(config: dict, env_id: str, seed: int) -> tuple[list[float], int, int]:
+    """(levels to snapshot, steps the baseline needs, step budget) of one TD3 run."""
+    if grid.is_scripted(config, env_id):
+        raise StageError(f"{env_id} has a scripted expert (config.envs.{env_id}.expert.kind); nothing to train")
+    expert = config["envs"][env_id]["expert"]
+    levels = list(expert["levels"]) if seed == expert["seed"] else []
+    baseline_steps = config["phases"]["total_steps"] if "td3" in env_methods(config, env_id) else 0
+    if not levels and not baseline_steps:
+        raise StageError(
+            f"seed {seed} of {env_id} is neither the expert seed ({expert['seed']}) nor a baseline run "
+            f"('td3' is not among the env's methods)"
+        )
+    budget = max(expert["max_steps"] if levels else 0, baseline_steps)
+    return levels, baseline_steps, budget
+
+
+def run(config: dict, env_id: str, seed: int) -> None:
+    device = setup_torch(config)
+    levels, baseline_steps, budget = plan(config, env_id, seed)
+    out_dir = Path(grid.TD3_DIR.format(env=env_id, seed=seed))
+    env, spec = make_training_env(config, env_id)
+    agent = build_agent(None, None, spec, config, device, seed)
+    buffer = ReplayBuffer(spec.obs_dim, spec.act_dim, config["td3"]["buffer_size"], device)
+    phases = Phases.from_scratch(config["td3"]["random_steps"], budget)
+    evaluator = Evaluator(env_id, seed, config["evaluation"]["episodes"], max_episode_steps(config, env_id))
+    every = config["evaluation"]["every_steps"]
+    train = OffPolicyRun(agent, env, buffer, phases, evaluator, seed, every, label=f"td3 {env_id} seed {seed}")
+    train.reset_env(START_STREAM)
+    print(f"TD3 from scratch on {env_id}, seed {seed}: levels {levels or 'none'}, "
+          f"baseline {baseline_steps} steps, budget {budget} steps", flush=True)
+
+    pending = sorted(levels)
+    best = -math.inf
+    with atomic_path(grid.TD3_SNAPSHOTS.format(env=env_id, seed=seed), directory=True) as snapshots:
+
+        def snapshot_reached_levels(row: dict) -> None:
+            nonlocal best
+            best = max(best, row["return_mean"])
+            for level in [lv for lv in pending if row["return_mean"] >= lv]:
+                tag = format_number(level)
+                common = {"env": env_id, "level": level, "step": row["step"], "return_mean": row["return_mean"]}
+                save_torch({**common, "actor": agent.actor.state_dict(), "agent": agent.state_dict(),
+                            "obs_dim": spec.obs_dim, "act_dim": spec.act_dim,
+                            "hidden_sizes": list(config["td3"]["hidden_sizes"])}, snapshots / f"{tag}.pt")
+                save_torch({**common, **buffer.state_dict()}, snapshots / f"{tag}.buffer.pt")
+                pending.remove(level)
+                print(f"  reached level {tag} at step {row['step']} (return {row['return_mean']:.1f}); snapshot saved",
+                      flush=True)
+
+        while train.step < budget and (pending or train.step < baseline_steps):
+            train.advance(min(budget, train.step + every), snapshot_reached_levels)
+        if pending:
+            raise StageError(
+                f"{env_id} seed {seed}: level(s) {[format_number(lv) for lv in pending]} not reached within "
+                f"config.envs.{env_id}.expert.max_steps = {budget} steps; best evaluation return {best:.1f}"
+            )
+    identity = {"env": env_id, "expert_level": grid.NO_LEVEL, "source": "none", "method": "td3",
+                "alpha": math.nan, "seed": seed}
+    save_parquet(curve_frame(train.rows, identity), grid.TD3_CURVE.format(env=env_id, seed=seed))
+    record_config(out_dir, "train-expert", {"env": env_id, "seed": seed}, config)
+    evaluator.close()

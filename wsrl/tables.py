@@ -1,0 +1,61 @@
+"""Column schemas of the study's Parquet tables (documented in README.md)."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+RUN_IDENTITY = {
+    "env": "string",
+    "expert_level": "string",  # "4000", "scripted", or "none" (TD3 from scratch)
+    "source": "string",  # "bc", "expert", or "none"
+    "method": "string",
+    "alpha": "float64",  # the configured α (NaN: the method has none)
+    "seed": "int64",
+}
+
+EVALUATION = {
+    "step": "int64",  # environment steps done when evaluated
+    "phase": "string",  # collection | critic_only | policy (phase of the last step taken)
+    "return_mean": "float64",  # mean undiscounted return over the evaluation episodes
+    "return_std": "float64",
+    "success_rate": "float64",  # Fetch: fraction of episodes ending in success; NaN elsewhere
+    "alpha_effective": "float64",  # α in effect at the evaluation (CCL: the scheduled α)
+    "confidence_p": "float64",  # CCL: mean confidence percentile P since the last evaluation
+    "actor_grad_norm": "float64",  # mean norm of the applied actor gradient since the last evaluation
+    "critic_loss": "float64",  # mean critic loss since the last evaluation
+    "wall_seconds": "float64",  # wall time of the run (including its forked pretraining)
+}
+
+CURVE = {**RUN_IDENTITY, **EVALUATION}
+
+QUANTILES = (95.0, 99.0, 99.9)
+
+SUMMARY = {
+    "env": "string",
+    "expert_level": "string",
+    "source": "string",
+    "method": "string",
+    "alpha": "float64",
+    "n_seeds": "int64",
+    "n_evaluations": "int64",  # evaluations of the across-seed mean curve
+    "initial_return": "float64",  # m_0, the mean curve at step 0
+    "min_return": "float64",
+    "max_return": "float64",
+    "avg_return": "float64",
+    "max_drop": "float64",  # -(m_0 - min_t m_t), <= 0, 0 is best
+    "max_performance": "float64",  # max_t m_t
+    **{f"var_{q:g}": "float64" for q in QUANTILES},
+    **{f"cvar_{q:g}": "float64" for q in QUANTILES},
+}
+
+
+def typed_frame(rows: list[dict] | pd.DataFrame, schema: dict[str, str]) -> pd.DataFrame:
+    frame = pd.DataFrame(rows)
+    missing = [c for c in schema if c not in frame.columns]
+    if missing:
+        raise ValueError(f"table lacks columns {missing}")
+    return frame[list(schema)].astype(schema)
+
+
+def curve_frame(rows: list[dict], identity: dict) -> pd.DataFrame:
+    return typed_frame([{**identity, **row} for row in rows], CURVE)

@@ -1,0 +1,203 @@
+"""TD3 (Fujimoto et al., 2018), the base of every off-policy method in the study.
+
+Hyperparameters are protocol.md's, read from config. A warm-start method subclasses
+`TD3` and overrides only what it changes:
+  * `td_target(batch)`        the critic's regression target (critic-side methods);
+  * `actor_backward(batch)`   the gradient written into the actor's parameters;
+  * `policy(obs)`             the acting policy, when it is not the actor alone.
+Everything else (sampling, the delayed update, target networks, logging) is shared.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from wsrl.buffer import Batch
+from wsrl.envs import EnvSpec
+from wsrl.nets import Actor, TwinCritic
+
+
+@dataclass(frozen=True)
+class TD3Config:
+    hidden_sizes: tuple[int, ...]
+    batch_size: int
+    actor_lr: float
+    critic_lr: float
+    discount: float
+    tau: float
+    policy_noise: float
+    noise_clip: float
+    policy_delay: int
+    exploration_noise: float
+    buffer_size: int
+    random_steps: int
+
+    @classmethod
+    def from_config(cls, section: dict) -> "TD3Config":
+        return cls(**{**section, "hidden_sizes": tuple(section["hidden_sizes"])})
+
+
+class RunningMeans:
+    """Sums of logged tensors, kept on the device so the update loop never syncs with the host."""
+
+    def __init__(self):
+        self._sums: dict[str, torch.Tensor] = {}
+        self._counts: dict[str, int] = {}
+
+    def add(self, name: str, value: torch.Tensor) -> None:
+        value = value.detach()
+        self._sums[name] = self._sums[name] + value if name in self._sums else value.clone()
+        self._counts[name] = self._counts.get(name, 0) + 1
+
+    def pop(self) -> dict[str, float]:
+        means = {name: float(total) / self._counts[name] for name, total in self._sums.items()}
+        self._sums.clear()
+        self._counts.clear()
+        return means
+
+
+def soft_update(target: torch.nn.Module, source: torch.nn.Module, tau: float) -> None:
+    """target <- (1 - tau) target + tau source, for all parameters in one fused call."""
+    with torch.no_grad():
+        torch._foreach_lerp_(list(target.parameters()), list(source.parameters()), tau)
+
+
+class TD3:
+    # Attributes saved in checkpoints and restored at a fork; subclasses append theirs.
+    state_attributes = ("actor", "actor_target", "critic", "critic_target", "actor_opt", "critic_opt")
+
+    def __init__(self, spec: EnvSpec, hp: TD3Config, device: str = "cpu", seed: int = 0,
+                 alpha: float | None = None, options: dict | None = None):
+        self.spec, self.hp, self.alpha, self.options = spec, hp, alpha, dict(options or {})
+        self.device = torch.device(device)
+        torch.manual_seed(seed)  # network initialisation
+        self.generator = torch.Generator(device=self.device)
+        self.generator.manual_seed(seed)  # target-policy noise and batch sampling
+
+        hidden = list(hp.hidden_sizes)
+        self.actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
+        self.critic = TwinCritic(spec.obs_dim, spec.act_dim, hidden).to(self.device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.actor_lr, foreach=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_lr, foreach=True)
+        self.actor_params = list(self.actor.parameters())
+
+        self.action_low = torch.as_tensor(spec.action_low, device=self.device)
+        self.action_high = torch.as_tensor(spec.action_high, device=self.device)
+        self.action_scale = (self.action_high - self.action_low) / 2
+        self.critic_updates = 0
+        self.log = RunningMeans()
+
+    # --- hooks a method may override -----------------------------------------------------------
+    @property
+    def actor_lr(self) -> float:
+        return self.hp.actor_lr
+
+    def policy(self, obs: torch.Tensor) -> torch.Tensor:
+        """The acting policy (exploration adds noise to it; evaluation uses it as is)."""
+        return self.actor(obs)
+
+    def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
+        """Target policy smoothing: π'(s') + clip(N(0, σ), -c, c) * max_action, clipped to the range."""
+        noise = torch.randn(next_obs.shape[0], self.spec.act_dim, generator=self.generator, device=self.device)
+        noise = (noise * self.hp.policy_noise).clamp(-self.hp.noise_clip, self.hp.noise_clip) * self.action_scale
+        return torch.clamp(self.actor_target(next_obs) + noise, self.action_low, self.action_high)
+
+    def td_target(self, batch: Batch) -> torch.Tensor:
+        """y = r + γ (1 - terminated) min_i Q'_i(s', ã')."""
+        q_next = self.critic_target(batch.next_obs, self.target_action(batch.next_obs)).min(dim=0).values
+        return batch.reward + self.hp.discount * batch.not_done * q_next
+
+    def actor_backward(self, batch: Batch) -> None:
+        """TD3's actor loss, -mean Q1(s, π(s)); gradients go to the actor's parameters only."""
+        loss = -self.critic.q1(batch.obs, self.actor(batch.obs)).mean()
+        loss.backward(inputs=self.actor_params)
+
+    def current_alpha(self) -> float:
+        """The α in effect (NaN for methods without one); logged with every evaluation."""
+        return float("nan") if self.alpha is None else float(self.alpha)
+
+    # --- the update -------------------------------------------------------------------------------
+    def update_critic(self, batch: Batch) -> None:
+        with torch.no_grad():
+            target = self.td_target(batch)
+        q = self.critic(batch.obs, batch.action)  # [2, B]
+        loss = (q - target).square().mean(dim=1).sum()  # MSE(Q1, y) + MSE(Q2, y)
+        self.critic_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.critic_opt.step()
+        self.log.add("critic_loss", loss)
+
+    def update_actor(self, batch: Batch) -> None:
+        self.actor_opt.zero_grad(set_to_none=True)
+        self.actor_backward(batch)
+        grads = [p.grad for p in self.actor_params if p.grad is not None]
+        self.log.add("actor_grad_norm", torch.nn.utils.get_total_norm(grads))
+        self.actor_opt.step()
+
+    def update(self, batch: Batch, update_policy: bool) -> None:
+        """One gradient step: the critic always; actor and targets every `policy_delay` steps.
+
+        With update_policy False (the critic-only phase) the actor is frozen; the critic's
+        target network still tracks the critic.
+        """
+        self.update_critic(batch)
+        self.critic_updates += 1
+        if self.critic_updates % self.hp.policy_delay == 0:
+            if update_policy:
+                self.update_actor(batch)
+                soft_update(self.actor_target, self.actor, self.hp.tau)
+            soft_update(self.critic_target, self.critic, self.hp.tau)
+
+    # --- acting -------------------------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+        return self.policy(obs_t)[0].cpu().numpy()
+
+    @torch.no_grad()
+    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).cpu().numpy()
+
+    # --- persistence --------------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        state = {name: getattr(self, name).state_dict() for name in self.state_attributes}
+        state["critic_updates"] = self.critic_updates
+        state["generator"] = self.generator.get_state()
+        return state
+
+    def load_state_dict(self, state: dict, source: str = "checkpoint") -> None:
+        # TD3's own state is required; a subclass's extra modules are restored when present
+        # (a fork from a shared TD3 pretraining has none, and keeps them as initialised).
+        missing = [name for name in (*TD3.state_attributes, "critic_updates", "generator") if name not in state]
+        if missing:
+            raise ValueError(f"{source} lacks agent state {missing}")
+        for name in self.state_attributes:
+            if name in state:
+                getattr(self, name).load_state_dict(state[name])
+        self.critic_updates = state["critic_updates"]
+        self.generator.set_state(state["generator"])
+        # Optimiser state dicts carry the saver's lr; a fork keeps this method's own lr.
+        self._set_lr(self.actor_opt, self.actor_lr)
+        self._set_lr(self.critic_opt, self.hp.critic_lr)
+
+    @staticmethod
+    def _set_lr(optimizer: torch.optim.Optimizer, lr: float) -> None:
+        for group in optimizer.param_groups:
+            group["lr"] = lr
+
+    def load_actor(self, actor_state: dict) -> None:
+        """Warm start: the actor (and its target) become the behavioural policy."""
+        self.actor.load_state_dict(actor_state)
+        self.actor_target.load_state_dict(actor_state)
+
+    def load_critic(self, expert_state: dict) -> None:
+        """Warm start with the expert's critic, its target network and its optimiser state."""
+        for name in ("critic", "critic_target", "critic_opt"):
+            getattr(self, name).load_state_dict(expert_state[name])
+        self._set_lr(self.critic_opt, self.hp.critic_lr)
