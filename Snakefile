@@ -4,12 +4,14 @@
 #   snakemake -j2 results/envs/Hopper-v5/summary.parquet   one environment
 # The rules live in workflow/rules/, the code they call in wsrl/ (python -m wsrl <stage>).
 
+from pathlib import Path
+
 from snakemake.exceptions import WorkflowError
 
 from wsrl import config as study_config
 
 if not workflow.overwrite_configfiles:
-    configfile: "config/config.yaml"
+    configfile: Path(workflow.basedir) / "config" / "config.yaml"
 
 # Validate before any job starts: a bad key or value stops here and names the key.
 try:

@@ -50,10 +50,15 @@ def td3_settings(wildcards):
             "env": env_config(wildcards.env), "methods": list(STUDY["methods"]), "device": STUDY["device"]}
 
 
+def method_options(method):
+    """A method's options without its α grid (a run's α is its wildcard)."""
+    return {k: v for k, v in STUDY["methods"][method].items() if k != "alphas"} if method else None
+
+
 def pretrain_settings(wildcards):
     method = grid.resolve_pretrain(wildcards.pretrain)[0]
-    return {**fork_settings(STUDY, wildcards.env), "method": STUDY["methods"][method] if method else None}
+    return {**fork_settings(STUDY, wildcards.env), "method": method_options(method)}
 
 
 def warmstart_settings(wildcards):
-    return {**fork_settings(STUDY, wildcards.env), "method": STUDY["methods"][wildcards.method]}
+    return {**fork_settings(STUDY, wildcards.env), "method": method_options(wildcards.method)}

@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 import matplotlib
+import matplotlib.lines
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -115,8 +116,8 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
         points = runs[runs["panel"] == panel].reset_index(drop=True)
         on_front = pareto_front(points["max_drop"], points["max_performance"])
         front = points[on_front].sort_values("max_drop")
-        ax.step(front["max_drop"], front["max_performance"], where="post", color="0.6", lw=1.2, zorder=1,
-                label="Pareto front")
+        # The boundary of the region the front dominates: flat up to each point, then down.
+        ax.step(front["max_drop"], front["max_performance"], where="pre", color="0.6", lw=1.2, zorder=1)
         for method, group in points.groupby("method"):
             ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], label=method, zorder=2,
                        edgecolor="black", linewidth=0.4)
@@ -129,7 +130,10 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
         ax.set_ylabel("max performance  max m")
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    handles, labels = axes.flat[0].get_legend_handles_labels()
+    handles = [matplotlib.lines.Line2D([], [], color="0.6", lw=1.2, label="Pareto front")]
+    handles += [matplotlib.lines.Line2D([], [], marker="o", ls="", color=c, markeredgecolor="black",
+                                        markeredgewidth=0.4, label=m) for m, c in palette.items()]
+    labels = [h.get_label() for h in handles]
     fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
     fig.suptitle("Max drop vs max performance per method × α (Fig 12); labels are α", y=1.08, size=10)
     fig.tight_layout()

@@ -1,0 +1,64 @@
+# Default study: every stage, table and figure of the paper at laptop scale
+# (HalfCheetah at two expert levels + FetchPush, 125K-step runs, 3 seeds).
+# README "Configs" gives its measured wall time; config/paper.yaml is the full grid.
+device: cpu          # or cuda / cuda:N
+torch_threads: 1     # per job; parallelism comes from Snakemake jobs (-j)
+seeds: [0, 1, 2]
+sources: [bc]        # behavioural policy: bc (cloned actor) and/or expert (the expert's actor)
+
+phases:              # warm-start runs (protocol.md)
+  collection_steps: 25000    # behavioural actor + exploration noise, no updates
+  critic_only_steps: 25000   # critic updates, actor frozen
+  total_steps: 125000        # policy updates from 50K on
+
+evaluation:
+  every_steps: 5000
+  episodes: 10
+
+td3:                 # Fujimoto et al. 2018, protocol.md
+  hidden_sizes: [256, 256]
+  batch_size: 256
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  discount: 0.99
+  tau: 0.005
+  policy_noise: 0.2
+  noise_clip: 0.5
+  policy_delay: 2
+  exploration_noise: 0.1
+  buffer_size: 1000000
+  random_steps: 25000        # TD3 from scratch: uniform-random steps before updates
+
+demonstrations:
+  episodes: 101
+  exploration_noise: 0.1
+
+bc:
+  lr: 3.0e-3
+  batch_size: 256
+  steps: 50000
+  seed: 0
+
+envs:
+  HalfCheetah-v5:
+    expert:
+      kind: td3
+      seed: 0
+      levels: [2000, 4000]
+      max_steps: 300000
+    bc_steps: 5000
+  FetchPush-v4:
+    expert: {kind: scripted}
+    demo_episodes: 1001
+    methods: [ws_td3, ccl_pqd]
+
+methods:
+  td3: {}
+  ws_td3: {}
+  ws_td3_q: {}
+  ws_td3_qbuf: {}
+  ccl_pqd:
+    alphas: [1.0e-2, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5

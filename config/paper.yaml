@@ -1,0 +1,74 @@
+# The paper's full grid (protocol.md): HalfCheetah 4K and 10K, Hopper, Humanoid, Ant and the
+# Fetch tasks; 1M-step runs; 5 seeds; the authors' α grids. Days of compute on a workstation.
+device: cpu
+torch_threads: 1
+seeds: [0, 1, 2, 3, 4]
+sources: [bc]        # the authors' warm-start scripts load the BC actor
+
+phases:
+  collection_steps: 25000
+  critic_only_steps: 25000
+  total_steps: 1000000
+
+evaluation:
+  every_steps: 5000
+  episodes: 10
+
+td3:
+  hidden_sizes: [256, 256]
+  batch_size: 256
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  discount: 0.99
+  tau: 0.005
+  policy_noise: 0.2
+  noise_clip: 0.5
+  policy_delay: 2
+  exploration_noise: 0.1
+  buffer_size: 1000000
+  random_steps: 25000
+
+demonstrations:
+  episodes: 101
+  exploration_noise: 0.1
+
+bc:
+  lr: 3.0e-3
+  batch_size: 256
+  steps: 50000
+  seed: 0
+
+envs:
+  HalfCheetah-v5:
+    expert: {kind: td3, seed: 0, levels: [4000, 10000], max_steps: 3000000}
+    bc_steps: 5000
+  Hopper-v5:
+    expert: {kind: td3, seed: 0, levels: [2000], max_steps: 1000000}
+  Humanoid-v5:
+    expert: {kind: td3, seed: 0, levels: [2000], max_steps: 1000000}
+  Ant-v5:
+    # The paper does not state Ant's level; 4000 follows Fig 1's "~4K reward expert".
+    expert: {kind: td3, seed: 0, levels: [4000], max_steps: 1000000}
+  FetchPush-v4:
+    expert: {kind: scripted}
+    demo_episodes: 1001
+    methods: [ws_td3, ccl_pqd]
+  FetchSlide-v4:
+    expert: {kind: scripted}
+    demo_episodes: 1001
+    methods: [ws_td3, ccl_pqd]
+  FetchPickAndPlace-v4:
+    expert: {kind: scripted}
+    demo_episodes: 1001
+    methods: [ws_td3, ccl_pqd]
+
+methods:
+  td3: {}
+  ws_td3: {}
+  ws_td3_q: {}
+  ws_td3_qbuf: {}
+  ccl_pqd:
+    alphas: [1.0e-2, 1.0e-3, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5

@@ -1,0 +1,35 @@
+"""Tiny agents and batches for unit tests of the update math."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from wsrl.buffer import Batch
+from wsrl.envs import EnvSpec
+from wsrl.td3 import TD3Config
+
+OBS, ACT = 5, 3
+SPEC = EnvSpec("Test-v0", OBS, ACT, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), 100)
+
+
+def td3_config(**overrides) -> TD3Config:
+    values = dict(hidden_sizes=(16, 16), batch_size=8, actor_lr=3e-4, critic_lr=3e-4, discount=0.99, tau=0.005,
+                  policy_noise=0.2, noise_clip=0.5, policy_delay=2, exploration_noise=0.1, buffer_size=1000,
+                  random_steps=10)
+    values.update(overrides)
+    return TD3Config(**values)
+
+
+def batch(size: int = 8, seed: int = 0, terminal_every: int = 3) -> Batch:
+    g = torch.Generator().manual_seed(seed)
+    not_done = torch.ones(size)
+    not_done[::terminal_every] = 0.0
+    return Batch(torch.randn(size, OBS, generator=g), torch.rand(size, ACT, generator=g) * 2 - 1,
+                 torch.randn(size, generator=g), torch.randn(size, OBS, generator=g), not_done)
+
+
+def actor_grads(agent, b: Batch) -> list[torch.Tensor]:
+    agent.actor_opt.zero_grad(set_to_none=True)
+    agent.actor_backward(b)
+    return [p.grad.clone() for p in agent.actor.parameters()]

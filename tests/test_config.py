@@ -1,0 +1,79 @@
+"""Config validation: a wrong key or value fails before any job starts, naming the key."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import yaml
+
+from conftest import REPO, snakemake
+from wsrl import config as study_config
+from wsrl import grid
+
+CONFIGS = ["config.yaml", "smoke.yaml", "paper.yaml"]
+
+
+@pytest.fixture
+def smoke() -> dict:
+    return study_config.load_files([REPO / "config" / "smoke.yaml"])
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_shipped_configs_are_valid(name):
+    config = study_config.load([REPO / "config" / name])
+    assert grid.warmstart_runs(config)
+
+
+def _error(config: dict) -> str:
+    with pytest.raises(study_config.ConfigError) as info:
+        study_config.validate(config)
+    return str(info.value)
+
+
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (lambda c: c["td3"].update(lrr=1e-3), "config.td3.lrr"),
+        (lambda c: c["td3"].update(batch_size=-1), "config.td3.batch_size"),
+        (lambda c: c["td3"].pop("discount"), "config.td3.discount"),
+        (lambda c: c.update(seeds="zero"), "config.seeds"),
+        (lambda c: c["methods"].update(not_a_method={}), "config.methods.not_a_method"),
+        (lambda c: c["methods"]["ccl_pqd"].update(alphas=["x"]), "config.methods.ccl_pqd.alphas[0]"),
+        (lambda c: c["methods"]["ccl_pqd"].pop("measure_every"), "config.methods.ccl_pqd.measure_every"),
+        (lambda c: c["envs"].update({"CartPole-v1": {"expert": {"kind": "scripted"}}}), "config.envs"),
+        (lambda c: c["envs"]["HalfCheetah-v5"]["expert"].update(levels="high"), "config.envs.HalfCheetah-v5.expert.levels"),
+        (lambda c: c["envs"]["FetchPush-v4"].update(methods=["ws_td3_q"]), "config.envs.FetchPush-v4.methods"),
+        (lambda c: c["envs"]["FetchPush-v4"].update(sources=["expert"]), "config.envs.FetchPush-v4.sources"),
+        (lambda c: c["phases"].update(total_steps=10), "config.phases.total_steps"),
+        (lambda c: c.update(device="gpu"), "config.device"),
+    ],
+)
+def test_bad_key_or_value_names_the_key(smoke, edit, key):
+    config = copy.deepcopy(smoke)
+    edit(config)
+    assert key in _error(config)
+
+
+def test_snakemake_refuses_a_bad_config_before_any_job(tmp_path, smoke):
+    smoke["td3"]["batch_sise"] = 256
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(smoke))
+    result = snakemake(tmp_path, "-n", "-j1", "--configfile", str(path), check=False)
+    assert result.returncode != 0
+    assert "config.td3.batch_sise" in result.stdout + result.stderr
+    assert not (tmp_path / "data").exists()
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_dry_run_plans_the_whole_grid(tmp_path, name):
+    config = study_config.load([REPO / "config" / name])
+    result = snakemake(tmp_path, "-n", "-j2", "--configfile", str(REPO / "config" / name), "--quiet", "rules")
+    runs = grid.warmstart_runs(config)
+    counts = {}
+    for line in result.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit():
+            counts[parts[0]] = int(parts[1])
+    assert counts["warmstart"] == len(runs)
+    assert counts["pretrain"] == len({k.pretrain_checkpoint for k in runs})

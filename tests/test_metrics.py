@@ -1,0 +1,41 @@
+"""VaR / CVaR, the Pareto front and the summary on hand-computed arrays."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from wsrl.metrics import pareto_front, summarise, value_at_risk
+
+
+def test_value_at_risk_on_a_hand_computed_sample():
+    d = np.array([-10.0, -5.0, 0.0, 5.0, 10.0])
+    var, cvar = value_at_risk(d, 95)  # 5% quantile, linear interpolation: -10 + 0.05·4·5 = -9
+    assert var == pytest.approx(-9.0) and cvar == pytest.approx(-10.0)
+    var, cvar = value_at_risk(d, 50)  # the median; CVaR is the mean of {-10, -5, 0}
+    assert var == pytest.approx(0.0) and cvar == pytest.approx(-5.0)
+
+
+def test_pareto_front_keeps_only_non_dominated_points():
+    x = np.array([0.0, -1.0, -2.0, -0.5, 0.0])
+    y = np.array([1.0, 2.0, 1.5, 0.5, 1.0])
+    # (-2, 1.5) is dominated by (-1, 2); (-0.5, 0.5) by (0, 1); the duplicate (0, 1) points dominate nothing
+    assert pareto_front(x, y).tolist() == [True, True, False, False, True]
+
+
+def _curve(method, seed, returns, alpha=float("nan")):
+    return pd.DataFrame({"env": "E", "expert_level": "1", "source": "bc", "method": method, "alpha": alpha,
+                         "seed": seed, "step": np.arange(len(returns)) * 10, "return_mean": returns})
+
+
+def test_summary_from_hand_built_curves():
+    curves = pd.concat([_curve("m", 0, [10.0, 2.0, 8.0, 14.0]), _curve("m", 1, [12.0, 4.0, 10.0, 12.0])])
+    row = summarise(curves).iloc[0]
+    # mean curve m = [11, 3, 9, 13]
+    assert row["initial_return"] == 11 and row["min_return"] == 3 and row["max_return"] == 13
+    assert row["avg_return"] == pytest.approx(9.0)
+    assert row["max_drop"] == -8 and row["max_performance"] == 13
+    # d pooled over seeds: [-8, 6, 6, -8, 6, 2]; 5% quantile = -8
+    assert row["var_95"] == pytest.approx(-8.0) and row["cvar_95"] == pytest.approx(-8.0)
+    assert row["n_seeds"] == 2 and row["n_evaluations"] == 4

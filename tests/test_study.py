@@ -1,0 +1,250 @@
+"""Validate every stage's outputs of the smoke study (built once by the `smoke_study` fixture)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from PIL import Image
+
+from conftest import SMOKE_CONFIG, snakemake
+
+from wsrl import grid, methods
+from wsrl.config import env_methods
+from wsrl.stages import plot as plot_stage
+
+pytestmark = pytest.mark.study
+
+# Written out here (not imported) so that a schema change has to be made on purpose.
+CURVE_DTYPES = {
+    "env": "string", "expert_level": "string", "source": "string", "method": "string",
+    "alpha": "float64", "seed": "int64", "step": "int64", "phase": "string",
+    "return_mean": "float64", "return_std": "float64", "success_rate": "float64",
+    "alpha_effective": "float64", "confidence_p": "float64", "actor_grad_norm": "float64",
+    "critic_loss": "float64", "wall_seconds": "float64",
+}
+SUMMARY_DTYPES = {
+    "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
+    "n_seeds": "int64", "n_evaluations": "int64", "initial_return": "float64", "min_return": "float64",
+    "max_return": "float64", "avg_return": "float64", "max_drop": "float64", "max_performance": "float64",
+    "var_95": "float64", "var_99": "float64", "var_99.9": "float64",
+    "cvar_95": "float64", "cvar_99": "float64", "cvar_99.9": "float64",
+}
+PHASE_ORDER = {"collection": 0, "critic_only": 1, "policy": 2}
+
+
+def _dtypes(frame: pd.DataFrame) -> dict:
+    return {c: str(t) for c, t in frame.dtypes.items()}
+
+
+def _expected_steps(config: dict) -> list[int]:
+    every, total = config["evaluation"]["every_steps"], config["phases"]["total_steps"]
+    return list(range(0, total + 1, every))
+
+
+def _check_curve(curve: pd.DataFrame, config: dict, phases_allowed: set[str]) -> None:
+    assert _dtypes(curve) == CURVE_DTYPES
+    assert curve["step"].is_monotonic_increasing and curve["step"].is_unique
+    assert set(curve["phase"]) <= phases_allowed
+    ranks = curve["phase"].map(PHASE_ORDER)
+    assert ranks.is_monotonic_increasing, "phases out of order"
+    assert np.isfinite(curve["return_mean"]).all() and (curve["return_std"] >= 0).all()
+    before_updates = curve["phase"] == "collection"
+    assert curve.loc[before_updates & (curve["step"] > 0), "critic_loss"].isna().all()
+    updating = curve["phase"] != "collection"
+    assert np.isfinite(curve.loc[updating, "critic_loss"]).all() and (curve.loc[updating, "critic_loss"] >= 0).all()
+    policy = curve["phase"] == "policy"
+    assert curve.loc[~policy, "actor_grad_norm"].isna().all()
+    assert np.isfinite(curve.loc[policy, "actor_grad_norm"]).all() and (curve.loc[policy, "actor_grad_norm"] >= 0).all()
+    assert (curve["wall_seconds"].diff().dropna() >= 0).all()
+
+
+# --- stage 1: train-expert -------------------------------------------------------------------------
+def test_td3_runs_and_expert_snapshots(smoke_study, smoke_config):
+    for env in smoke_config["envs"]:
+        for seed in grid.td3_seeds(smoke_config, env):
+            curve = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=seed))
+            _check_curve(curve, smoke_config, {"collection", "policy"})
+            assert (curve["method"] == "td3").all() and (curve["seed"] == seed).all()
+            assert curve["step"].iloc[-1] >= smoke_config["phases"]["total_steps"]
+            random_steps = smoke_config["td3"]["random_steps"]
+            assert (curve.loc[curve["step"] <= random_steps, "phase"] == "collection").all()
+            assert (smoke_study / grid.TD3_DIR.format(env=env, seed=seed) / "config.yaml").is_file()
+        expert_seed = grid.expert_seed(smoke_config, env)
+        if expert_seed is None:
+            continue
+        curve = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=expert_seed))
+        for level, tag in zip(smoke_config["envs"][env]["expert"]["levels"], grid.levels(smoke_config, env)):
+            snap = torch.load(smoke_study / grid.snapshot_path(env, expert_seed, tag), weights_only=False)
+            assert snap["return_mean"] >= level
+            # The snapshot is the first evaluation at or above the level.
+            first = curve.loc[curve["return_mean"] >= level, "step"].iloc[0]
+            assert snap["step"] == first
+            assert {"actor", "critic", "critic_target", "actor_target", "critic_opt"} <= set(snap["agent"])
+            buffer = torch.load(smoke_study / grid.snapshot_buffer_path(env, expert_seed, tag), weights_only=False)
+            assert buffer["rows"].shape == (snap["step"], 2 * snap["obs_dim"] + snap["act_dim"] + 2)
+            assert torch.isfinite(buffer["rows"]).all()
+
+
+# --- stage 2: rollout ------------------------------------------------------------------------------
+def test_demonstrations(smoke_study, smoke_config):
+    from wsrl.envs import env_spec, make_env
+
+    for env in smoke_config["envs"]:
+        spec = env_spec(make_env(env, smoke_config["envs"][env].get("max_episode_steps")))
+        episodes = smoke_config["envs"][env].get("demo_episodes", smoke_config["demonstrations"]["episodes"])
+        for level in grid.levels(smoke_config, env):
+            with np.load(smoke_study / grid.DEMOS.format(env=env, level=level)) as demos:
+                n = len(demos["reward"])
+                for key, width in (("obs", spec.obs_dim), ("next_obs", spec.obs_dim), ("action", spec.act_dim)):
+                    assert demos[key].shape == (n, width) and np.isfinite(demos[key]).all()
+                assert demos["terminated"].shape == demos["truncated"].shape == demos["episode"].shape == (n,)
+                assert (demos["action"] >= spec.action_low).all() and (demos["action"] <= spec.action_high).all()
+                ids = demos["episode"]
+                assert sorted(set(ids)) == list(range(episodes))
+                ends = demos["terminated"] | demos["truncated"]
+                last_of_episode = np.append(ids[1:] != ids[:-1], True)
+                assert (ends == last_of_episode).all(), "each episode ends exactly at its last transition"
+                returns = np.array([demos["reward"][ids == e].sum() for e in range(episodes)])
+                np.testing.assert_allclose(returns, demos["episode_return"], rtol=1e-4, atol=1e-3)
+
+
+# --- stage 3: bc -----------------------------------------------------------------------------------
+def test_behaviour_cloning(smoke_study, smoke_config):
+    import json
+
+    for env in smoke_config["envs"]:
+        for level in grid.levels(smoke_config, env):
+            report = json.loads((smoke_study / grid.BC_REPORT.format(env=env, level=level)).read_text())
+            assert math.isfinite(report["return_mean"]) and report["train_mse"] >= 0
+            actor = torch.load(smoke_study / grid.BC_ACTOR.format(env=env, level=level), weights_only=False)
+            assert actor["hidden_sizes"] == smoke_config["td3"]["hidden_sizes"]
+            assert all(torch.isfinite(t).all() for t in actor["actor"].values())
+
+
+# --- stage 4: pretrain + warmstart ----------------------------------------------------------------
+def test_pretraining_checkpoints(smoke_study, smoke_config):
+    pre_policy = smoke_config["phases"]["collection_steps"] + smoke_config["phases"]["critic_only_steps"]
+    for key in grid.warmstart_runs(smoke_config):
+        ckpt = torch.load(smoke_study / key.pretrain_checkpoint, weights_only=False)
+        assert ckpt["run"]["step"] == pre_policy
+        assert {row["phase"] for row in ckpt["run"]["rows"]} <= {"collection", "critic_only"}
+        assert ckpt["run"]["buffer"]["rows"].shape[0] >= pre_policy
+
+
+def test_every_configured_run_has_a_complete_curve(smoke_study, smoke_config):
+    steps = _expected_steps(smoke_config)
+    for key in grid.warmstart_runs(smoke_config):
+        curve = pd.read_parquet(smoke_study / key.curve)
+        _check_curve(curve, smoke_config, set(PHASE_ORDER))
+        assert curve["step"].tolist() == steps
+        assert (curve["method"] == key.method).all() and (curve["seed"] == key.seed).all()
+        assert (curve["expert_level"] == key.level).all() and (curve["source"] == key.source).all()
+        alpha = grid.alpha_value(key.alpha)
+        assert curve["alpha"].isna().all() if math.isnan(alpha) else (curve["alpha"] == alpha).all()
+        policy = curve[curve["phase"] == "policy"]
+        assert len(policy) > 0
+        if key.method.startswith("ccl"):
+            assert policy["confidence_p"].between(0, 1).all()
+            assert policy["alpha_effective"].between(alpha * (1 - 1e-6), 1).all()  # α is float32
+        else:
+            assert curve["confidence_p"].isna().all()
+
+
+def test_forked_runs_share_their_pre_policy_evaluations(smoke_study, smoke_config):
+    """Runs forked from one pretraining are identical before the policy phase."""
+    by_pretrain: dict = {}
+    for key in grid.warmstart_runs(smoke_config):
+        by_pretrain.setdefault(key.pretrain_checkpoint, []).append(key)
+    compared = 0
+    columns = ["step", "phase", "return_mean", "return_std", "critic_loss"]
+    for keys in by_pretrain.values():
+        first = pd.read_parquet(smoke_study / keys[0].curve)
+        first = first.loc[first["phase"] != "policy", columns].reset_index(drop=True)
+        for key in keys[1:]:
+            other = pd.read_parquet(smoke_study / key.curve)
+            pd.testing.assert_frame_equal(other.loc[other["phase"] != "policy", columns].reset_index(drop=True), first)
+            compared += 1
+    assert compared > 0
+
+
+# --- stage 5: aggregate ------------------------------------------------------------------------------
+def test_curves_table_covers_the_grid(smoke_study, smoke_config):
+    curves = pd.read_parquet(smoke_study / grid.CURVES)
+    assert _dtypes(curves) == CURVE_DTYPES
+    n_evals = len(_expected_steps(smoke_config))
+    runs = grid.warmstart_runs(smoke_config)
+    td3_runs = [(env, s) for env in smoke_config["envs"] if "td3" in env_methods(smoke_config, env)
+                for s in smoke_config["seeds"]]
+    assert len(curves) == (len(runs) + len(td3_runs)) * n_evals
+    keys = ["env", "expert_level", "source", "method", "alpha", "seed", "step"]
+    assert not curves[keys].astype(str).duplicated().any()
+    assert curves["step"].max() == smoke_config["phases"]["total_steps"]
+
+
+def test_summary_table(smoke_study, smoke_config):
+    summary = pd.read_parquet(smoke_study / grid.SUMMARY)
+    curves = pd.read_parquet(smoke_study / grid.CURVES)
+    assert _dtypes(summary) == SUMMARY_DTYPES
+    expected = {(k.env, k.level, k.source, k.method, k.alpha) for k in grid.warmstart_runs(smoke_config)}
+    expected |= {(env, grid.NO_LEVEL, "none", "td3", grid.NO_ALPHA) for env in smoke_config["envs"]
+                 if "td3" in env_methods(smoke_config, env)}
+    found = {(r.env, r.expert_level, r.source, r.method, grid.NO_ALPHA if math.isnan(r.alpha) else f"{r.alpha:g}")
+             for r in summary.itertuples()}
+    assert found == expected
+    assert (summary["n_seeds"] == len(smoke_config["seeds"])).all()
+    values = summary.select_dtypes("float64").drop(columns="alpha")
+    assert np.isfinite(values.to_numpy()).all()
+    assert (summary["max_drop"] <= 0).all()
+    assert (summary["min_return"] <= summary["avg_return"]).all() and (summary["avg_return"] <= summary["max_return"]).all()
+    np.testing.assert_allclose(summary["max_drop"], summary["min_return"] - summary["initial_return"])
+    for q in ("95", "99", "99.9"):
+        assert (summary[f"cvar_{q}"] <= summary[f"var_{q}"] + 1e-9).all()
+    # m_0 is the across-seed mean of the step-0 evaluations.
+    for row in summary.itertuples():
+        runs = curves[(curves["env"] == row.env) & (curves["method"] == row.method)
+                      & (curves["expert_level"] == row.expert_level) & (curves["source"] == row.source)
+                      & ((curves["alpha"] == row.alpha) | (curves["alpha"].isna() & math.isnan(row.alpha)))]
+        assert row.initial_return == pytest.approx(runs.loc[runs["step"] == 0, "return_mean"].mean())
+
+
+def test_one_env_summary_target(smoke_study, smoke_config):
+    env = next(iter(smoke_config["envs"]))
+    # Targets go before --configfile, which takes every following argument as a file.
+    snakemake(smoke_study, f"results/envs/{env}/summary.parquet", "-j1", "--configfile", str(SMOKE_CONFIG))
+    summary = pd.read_parquet(smoke_study / f"results/envs/{env}/summary.parquet")
+    assert set(summary["env"]) == {env}
+    full = pd.read_parquet(smoke_study / grid.SUMMARY)
+    pd.testing.assert_frame_equal(summary.reset_index(drop=True), full[full["env"] == env].reset_index(drop=True))
+
+
+# --- stage 6: plot --------------------------------------------------------------------------------------
+def test_figures_are_decodable_pngs(smoke_study, smoke_config):
+    paths = plot_stage.figure_paths(smoke_config)
+    assert {p.split("/")[-1] for p in paths} == {f"{name}.png" for name in plot_stage.FIGURES}
+    for path in paths:
+        with Image.open(smoke_study / path) as image:
+            assert image.format == "PNG"
+            image.load()  # decodes the whole file
+            assert image.width > 200 and image.height > 200
+
+
+def test_table_one_has_a_row_per_method_and_alpha(smoke_study, smoke_config):
+    summary = pd.read_parquet(smoke_study / grid.SUMMARY)
+    csv = pd.read_csv(smoke_study / "results/tables/table1.csv")
+    assert len(csv) == len(summary)
+    configured = {(m, a) for env in smoke_config["envs"] for m in env_methods(smoke_config, env)
+                  for a in grid.alpha_tags(smoke_config, m)}
+    found = {(m, grid.NO_ALPHA if pd.isna(a) else f"{a:g}") for m, a in zip(csv["Method"], csv["α"])}
+    assert found == configured
+    markdown = (smoke_study / "results/tables/table1.md").read_text().strip().splitlines()
+    assert len(markdown) == len(csv) + 2
+    latex = (smoke_study / "results/tables/table1.tex").read_text()
+    assert latex.count(r"\\") == len(csv) + 1 and r"\begin{tabular}" in latex
+
+
+def test_methods_of_the_study_are_registered(smoke_config):
+    assert set(smoke_config["methods"]) <= set(methods.registry())

@@ -1,0 +1,114 @@
+"""TD3's target, update schedule, networks and replay buffer on hand-built tensors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from helpers import ACT, OBS, SPEC, batch, td3_config
+from wsrl.buffer import ReplayBuffer
+from wsrl.nets import TwinCritic
+from wsrl.td3 import TD3
+
+
+def test_td_target_is_reward_plus_discounted_min_of_twin_targets():
+    agent = TD3(SPEC, td3_config(discount=0.9), seed=0)
+    b = batch()
+    q_next = torch.stack([torch.arange(8.0), 10 - torch.arange(8.0)])  # min is elementwise
+    agent.critic_target = lambda obs, act: q_next
+    expected = b.reward + 0.9 * b.not_done * torch.minimum(q_next[0], q_next[1])
+    torch.testing.assert_close(agent.td_target(b), expected)
+    # Bootstrapping stops on termination only: terminal rows are the reward alone.
+    terminal = b.not_done == 0
+    torch.testing.assert_close(agent.td_target(b)[terminal], b.reward[terminal])
+
+
+def test_target_policy_smoothing_is_clipped_noise_around_the_target_actor():
+    agent = TD3(SPEC, td3_config(policy_noise=100.0, noise_clip=0.5), seed=0)
+    agent.actor_target = lambda obs: torch.zeros(obs.shape[0], ACT)
+    actions = agent.target_action(torch.zeros(1000, OBS))
+    # Huge noise is clipped to ±noise_clip·max_action.
+    assert actions.abs().max() == pytest.approx(0.5)
+    agent.actor_target = lambda obs: torch.full((obs.shape[0], ACT), 0.9)
+    assert agent.target_action(torch.zeros(1000, OBS)).max() == pytest.approx(1.0)  # action range
+
+
+def test_actor_and_targets_update_every_policy_delay_critic_updates():
+    agent = TD3(SPEC, td3_config(policy_delay=2), seed=0)
+    actor0 = [p.clone() for p in agent.actor.parameters()]
+    target0 = [p.clone() for p in agent.critic_target.parameters()]
+    agent.update(batch(), update_policy=True)  # critic update 1: no actor step
+    assert all(torch.equal(a, p) for a, p in zip(actor0, agent.actor.parameters()))
+    assert all(torch.equal(a, p) for a, p in zip(target0, agent.critic_target.parameters()))
+    agent.update(batch(seed=1), update_policy=True)  # update 2: actor and targets move
+    assert not all(torch.equal(a, p) for a, p in zip(actor0, agent.actor.parameters()))
+    assert not all(torch.equal(a, p) for a, p in zip(target0, agent.critic_target.parameters()))
+
+
+def test_critic_only_phase_freezes_the_actor_but_tracks_the_critic_target():
+    agent = TD3(SPEC, td3_config(), seed=0)
+    actor0 = [p.clone() for p in agent.actor.parameters()]
+    target0 = [p.clone() for p in agent.critic_target.parameters()]
+    for i in range(4):
+        agent.update(batch(seed=i), update_policy=False)
+    assert all(torch.equal(a, p) for a, p in zip(actor0, agent.actor.parameters()))
+    assert not all(torch.equal(a, p) for a, p in zip(target0, agent.critic_target.parameters()))
+
+
+def test_soft_update_is_polyak_averaging():
+    agent = TD3(SPEC, td3_config(tau=0.25), seed=0)
+    before = [p.clone() for p in agent.critic_target.parameters()]
+    with torch.no_grad():
+        for p in agent.critic.parameters():
+            p.add_(1.0)
+    from wsrl.td3 import soft_update
+
+    soft_update(agent.critic_target, agent.critic, 0.25)
+    for old, new, src in zip(before, agent.critic_target.parameters(), agent.critic.parameters()):
+        torch.testing.assert_close(new, 0.75 * old + 0.25 * src)
+
+
+def test_twin_critic_matches_two_separate_mlps():
+    critic = TwinCritic(OBS, ACT, [16, 16])
+    obs, act = torch.randn(10, OBS), torch.rand(10, ACT)
+    x = torch.cat([obs, act], 1)
+    for i in range(2):
+        h = x
+        for layer, (w, b) in enumerate(zip(critic.weights, critic.biases)):
+            h = h @ w[i] + b[i, 0]
+            if layer < 2:
+                h = torch.relu(h)
+        torch.testing.assert_close(critic(obs, act)[i], h.squeeze(-1))
+    torch.testing.assert_close(critic.q1(obs, act), critic(obs, act)[0])
+
+
+def test_replay_buffer_keeps_the_latest_transitions_in_order():
+    buf = ReplayBuffer(2, 1, capacity=4)
+    for i in range(6):
+        buf.add(np.full(2, i), np.full(1, i), float(i), np.full(2, i + 1), terminated=(i == 5))
+    assert buf.size == 4
+    rows = buf.ordered()
+    assert rows[:, 0].tolist() == [2, 3, 4, 5]
+    assert rows[:, -1].tolist() == [1, 1, 1, 0]  # not_done; 0 on termination
+    fresh = ReplayBuffer(2, 1, capacity=3)
+    fresh.load_state_dict(buf.state_dict())
+    assert fresh.ordered()[:, 0].tolist() == [3, 4, 5]
+    sample = buf.sample(16, torch.Generator().manual_seed(0))
+    assert sample.obs.shape == (16, 2) and sample.action.shape == (16, 1) and sample.reward.shape == (16,)
+    torch.testing.assert_close(sample.next_obs[:, 0], sample.obs[:, 0] + 1)
+
+
+def test_replay_buffer_rejects_rows_of_another_env():
+    with pytest.raises(ValueError, match="obs 3"):
+        ReplayBuffer(3, 1, 4).load_state_dict(ReplayBuffer(2, 1, 4).state_dict(), "expert buffer x.pt")
+
+
+def test_same_seed_same_updates():
+    results = []
+    for _ in range(2):
+        agent = TD3(SPEC, td3_config(), seed=3)
+        for i in range(4):
+            agent.update(batch(seed=i), update_policy=True)
+        results.append([p.detach().clone() for p in agent.actor.parameters()])
+    assert all(torch.equal(a, b) for a, b in zip(*results))
