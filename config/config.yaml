@@ -50,7 +50,7 @@ envs:
   FetchPush-v4:
     expert: {kind: scripted}
     demo_episodes: 1001
-    methods: [ws_td3, ccl_pqd]
+    methods: [ws_td3, ccl_pqd, bc_policy_penalty, ppo_ws]
 
 methods:
   td3: {}
@@ -62,3 +62,31 @@ methods:
     measure_every: 500
     noise_samples: 500
     start_percentile: 0.5
+  ccl_bc:
+    alphas: [1.0e-2, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5
+  bc_policy_penalty:
+    alphas: [1.0e-2, 0.5]
+  perturbation:
+    alphas: [0.1, 0.25]
+  grad_clip:
+    alphas: [3.0e-8, 3.0e-6]
+  lr_reduction:
+    alphas: [3.0e-6, 3.0e-5]
+  bc_q_penalty:
+    alphas: [3.0e-3, 3.0e-1]
+  ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
+    rollout_steps: 2048
+    epochs: 10
+    minibatch_size: 64
+    clip: 0.2
+    gae_lambda: 0.95
+    discount: 0.99
+    lr: 3.0e-4
+    anneal_lr: true
+    value_coef: 0.5
+    entropy_coef: 0.0
+    max_grad_norm: 0.5
+    initial_std: 1.0         # log σ = 0 at the start, in units of max_action

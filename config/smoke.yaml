@@ -49,7 +49,7 @@ envs:
   FetchPush-v4:
     expert: {kind: scripted}
     demo_episodes: 10
-    methods: [ws_td3, ccl_pqd]
+    methods: [ws_td3, ccl_pqd, ppo_ws]
 
 methods:
   td3: {}
@@ -61,3 +61,31 @@ methods:
     measure_every: 100
     noise_samples: 50
     start_percentile: 0.5
+  ccl_bc:
+    alphas: [1.0e-2]
+    measure_every: 100
+    noise_samples: 50
+    start_percentile: 0.5
+  bc_policy_penalty:
+    alphas: [0.1]
+  perturbation:
+    alphas: [0.1]
+  grad_clip:
+    alphas: [3.0e-6]
+  lr_reduction:
+    alphas: [3.0e-5]
+  bc_q_penalty:
+    alphas: [3.0e-3]
+  ppo_ws:
+    rollout_steps: 256
+    epochs: 2
+    minibatch_size: 64
+    clip: 0.2
+    gae_lambda: 0.95
+    discount: 0.99
+    lr: 3.0e-4
+    anneal_lr: true
+    value_coef: 0.5
+    entropy_coef: 0.0
+    max_grad_norm: 0.5
+    initial_std: 1.0

@@ -76,4 +76,4 @@ def test_dry_run_plans_the_whole_grid(tmp_path, name):
         if len(parts) == 2 and parts[1].isdigit():
             counts[parts[0]] = int(parts[1])
     assert counts["warmstart"] == len(runs)
-    assert counts["pretrain"] == len({k.pretrain_checkpoint for k in runs})
+    assert counts["pretrain"] == len({k.pretrain_checkpoint for k in runs} - {None})

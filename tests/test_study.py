@@ -129,6 +129,8 @@ def test_behaviour_cloning(smoke_study, smoke_config):
 def test_pretraining_checkpoints(smoke_study, smoke_config):
     pre_policy = smoke_config["phases"]["collection_steps"] + smoke_config["phases"]["critic_only_steps"]
     for key in grid.warmstart_runs(smoke_config):
+        if key.pretrain_checkpoint is None:
+            continue  # methods with their own runner (PPO) do not fork
         ckpt = torch.load(smoke_study / key.pretrain_checkpoint, weights_only=False)
         assert ckpt["run"]["step"] == pre_policy
         assert {row["phase"] for row in ckpt["run"]["rows"]} <= {"collection", "critic_only"}
@@ -158,7 +160,8 @@ def test_forked_runs_share_their_pre_policy_evaluations(smoke_study, smoke_confi
     """Runs forked from one pretraining are identical before the policy phase."""
     by_pretrain: dict = {}
     for key in grid.warmstart_runs(smoke_config):
-        by_pretrain.setdefault(key.pretrain_checkpoint, []).append(key)
+        if key.pretrain_checkpoint is not None:
+            by_pretrain.setdefault(key.pretrain_checkpoint, []).append(key)
     compared = 0
     columns = ["step", "phase", "return_mean", "return_std", "critic_loss"]
     for keys in by_pretrain.values():

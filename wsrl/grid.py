@@ -56,12 +56,13 @@ class RunKey:
         return RUN_CURVE.format(**self.fields)
 
     @property
-    def pretrain(self) -> str:
+    def pretrain(self) -> str | None:
         return pretrain_id(self.method, self.alpha)
 
     @property
-    def pretrain_checkpoint(self) -> str:
-        return PRETRAIN_CHECKPOINT.format(**self.fields, pretrain=self.pretrain)
+    def pretrain_checkpoint(self) -> str | None:
+        """The checkpoint the run forks from (None for methods with their own runner)."""
+        return None if self.pretrain is None else PRETRAIN_CHECKPOINT.format(**self.fields, pretrain=self.pretrain)
 
 
 def alpha_tags(config: dict, method: str) -> list[str]:
@@ -117,14 +118,16 @@ def warmstart_runs(config: dict) -> list[RunKey]:
     return runs
 
 
-def pretrain_id(method: str, alpha_tag: str) -> str:
+def pretrain_id(method: str, alpha_tag: str) -> str | None:
     """Identity of a run's collection + critic-only phases.
 
     Methods that leave those phases as TD3's share one pretraining per set of loaded
     parts ("actor", "actor+critic", "actor+critic+buffer"); a method that changes them
-    gets its own, named "<method>-<alpha>".
+    gets its own, named "<method>-<alpha>"; a method with its own runner (PPO) has none.
     """
     method_def = methods.get(method)
+    if method_def.runner is not None:
+        return None
     if method_def.changes_pretraining:
         return f"{method}-{alpha_tag}"
     return "+".join(method_def.loads)

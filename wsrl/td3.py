@@ -4,7 +4,8 @@ Hyperparameters are protocol.md's, read from config. A warm-start method subclas
 `TD3` and overrides only what it changes:
   * `td_target(batch)`        the critic's regression target (critic-side methods);
   * `actor_backward(batch)`   the gradient written into the actor's parameters;
-  * `policy(obs)`             the acting policy, when it is not the actor alone.
+  * `make_actor()`            the policy network, when it is not a plain MLP;
+  * `actor_lr`                the actor's learning rate.
 Everything else (sampling, the delayed update, target networks, logging) is shared.
 """
 
@@ -79,13 +80,14 @@ class TD3:
         self.generator.manual_seed(seed)  # target-policy noise and batch sampling
 
         hidden = list(hp.hidden_sizes)
-        self.actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(self.device)
+        self.actor = self.make_actor().to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic = TwinCritic(spec.obs_dim, spec.act_dim, hidden).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=self.actor_lr, foreach=True)
+        # The actor's trainable parameters (a method may freeze part of its actor).
+        self.actor_params = [p for p in self.actor.parameters() if p.requires_grad]
+        self.actor_opt = torch.optim.Adam(self.actor_params, lr=self.actor_lr, foreach=True)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_lr, foreach=True)
-        self.actor_params = list(self.actor.parameters())
 
         self.action_low = torch.as_tensor(spec.action_low, device=self.device)
         self.action_high = torch.as_tensor(spec.action_high, device=self.device)
@@ -94,13 +96,14 @@ class TD3:
         self.log = RunningMeans()
 
     # --- hooks a method may override -----------------------------------------------------------
+    def make_actor(self) -> torch.nn.Module:
+        """The policy network: an MLP with a tanh-bounded output."""
+        spec = self.spec
+        return Actor(spec.obs_dim, spec.act_dim, list(self.hp.hidden_sizes), spec.action_low, spec.action_high)
+
     @property
     def actor_lr(self) -> float:
         return self.hp.actor_lr
-
-    def policy(self, obs: torch.Tensor) -> torch.Tensor:
-        """The acting policy (exploration adds noise to it; evaluation uses it as is)."""
-        return self.actor(obs)
 
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
         """Target policy smoothing: π'(s') + clip(N(0, σ), -c, c) * max_action, clipped to the range."""
@@ -136,7 +139,7 @@ class TD3:
     def update_actor(self, batch: Batch) -> None:
         self.actor_opt.zero_grad(set_to_none=True)
         self.actor_backward(batch)
-        grads = [p.grad for p in self.actor_params if p.grad is not None]
+        grads = [p.grad for p in self.actor_params]
         self.log.add("actor_grad_norm", torch.nn.utils.get_total_norm(grads))
         self.actor_opt.step()
 
@@ -158,11 +161,11 @@ class TD3:
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-        return self.policy(obs_t)[0].cpu().numpy()
+        return self.actor(obs_t)[0].cpu().numpy()
 
     @torch.no_grad()
     def act_batch(self, obs: np.ndarray) -> np.ndarray:
-        return self.policy(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).cpu().numpy()
+        return self.actor(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).cpu().numpy()
 
     # --- persistence --------------------------------------------------------------------------------
     def state_dict(self) -> dict:

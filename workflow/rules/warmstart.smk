@@ -31,7 +31,7 @@ rule pretrain:
 rule warmstart:
     """The policy phase of one run (env, expert level, source, method, α, seed)."""
     input:
-        checkpoint=lambda w: grid.RunKey(w.env, w.level, w.source, w.method, w.alpha, int(w.seed)).pretrain_checkpoint,
+        checkpoint=lambda w: grid.RunKey(w.env, w.level, w.source, w.method, w.alpha, int(w.seed)).pretrain_checkpoint or [],
         actor=behavioural_actor,
     output:
         curve=grid.RUN_CURVE,

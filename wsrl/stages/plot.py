@@ -15,7 +15,6 @@ import matplotlib.lines
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 import seaborn as sns  # noqa: E402
 
@@ -38,21 +37,38 @@ def _max_levels(config: dict) -> int:
     return max(len(grid.levels(config, env)) for env in config["envs"])
 
 
-# name -> (title, predicate on the config)
+def _curves(methods: list[str], **kwargs):
+    """A learning-curve figure comparing `methods` (hue: method and α)."""
+    return lambda curves, summary, title, path: learning_curves(curves, methods, "label", title, path, **kwargs)
+
+
+# name -> (title, when the config has what it compares, how it is drawn from (curves, summary))
 FIGURES = {
-    "fig1_warmstart_variants": ("Warm start with actor / + critic / + critic and buffer (Fig 1)",
-                                lambda c: {"ws_td3"} <= _configured(c) and bool({"ws_td3_q", "ws_td3_qbuf"} & _configured(c))),
-    "fig2_expert_levels": ("WS-TD3 from experts of different levels (Fig 2)",
-                           lambda c: "ws_td3" in _configured(c) and _max_levels(c) > 1),
+    "fig1_warmstart_variants": (
+        "Warm start with actor / + critic / + critic and buffer (Fig 1)",
+        lambda c: "ws_td3" in _configured(c) and bool({"ws_td3_q", "ws_td3_qbuf"} & _configured(c)),
+        _curves(["ws_td3", "ws_td3_q", "ws_td3_qbuf"])),
+    "fig2_expert_levels": (
+        "WS-TD3 from experts of different levels (Fig 2)",
+        lambda c: "ws_td3" in _configured(c) and _max_levels(c) > 1,
+        lambda curves, summary, title, path: learning_curves(curves, ["ws_td3"], "expert_level", title, path,
+                                                             by_level=True)),
     "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)",
-                           lambda c: {"ws_td3", "td3"} <= _configured(c)),
-    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", lambda c: "ccl_pqd" in _configured(c)),
-    "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)", lambda c: True),
+                           lambda c: {"ws_td3", "td3"} <= _configured(c), _curves(["ws_td3", "td3"])),
+    "fig8_grad_clip": ("Gradient clipping thresholds against WS-TD3 (Fig 8)",
+                       lambda c: "grad_clip" in _configured(c), _curves(["grad_clip", "ws_td3"])),
+    "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)",
+                                lambda c: "bc_policy_penalty" in _configured(c),
+                                _curves(["bc_policy_penalty", "ws_td3"])),
+    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", lambda c: "ccl_pqd" in _configured(c),
+                      _curves(["ccl_pqd", "ws_td3", "td3"])),
+    "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)", lambda c: True,
+                     lambda curves, summary, title, path: pareto(summary, path)),
 }
 
 
 def figure_names(config: dict) -> list[str]:
-    return [name for name, (_, wanted) in FIGURES.items() if wanted(config)]
+    return [name for name, (_, wanted, _) in FIGURES.items() if wanted(config)]
 
 
 def figure_paths(config: dict) -> list[str]:
@@ -111,7 +127,8 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     cols = min(3, len(panels))
     rows = math.ceil(len(panels) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
-    palette = dict(zip(sorted(runs["method"].unique()), sns.color_palette("tab10", runs["method"].nunique())))
+    names = sorted(runs["method"].unique())
+    palette = dict(zip(names, sns.color_palette("tab10" if len(names) <= 10 else "tab20", len(names))))
     for ax, panel in zip(axes.flat, panels):
         points = runs[runs["panel"] == panel].reset_index(drop=True)
         on_front = pareto_front(points["max_drop"], points["max_performance"])
@@ -191,18 +208,9 @@ def run(config: dict) -> None:
     summary = load_parquet(grid.SUMMARY, what="summary table")
     figures = Path(FIGURES_DIR)
     for name in figure_names(config):
-        title, _ = FIGURES[name]
+        title, _, draw = FIGURES[name]
         path = figures / f"{name}.png"
-        if name == "fig1_warmstart_variants":
-            learning_curves(curves, ["ws_td3", "ws_td3_q", "ws_td3_qbuf"], "label", title, path)
-        elif name == "fig2_expert_levels":
-            learning_curves(curves, ["ws_td3"], "expert_level", title, path, by_level=True)
-        elif name == "fig3_ws_vs_scratch":
-            learning_curves(curves, ["ws_td3", "td3"], "label", title, path)
-        elif name == "fig11_ccl_pqd":
-            learning_curves(curves, ["ccl_pqd", "ws_td3", "td3"], "label", title, path)
-        elif name == "fig12_pareto":
-            pareto(summary, path)
+        draw(curves, summary, title, path)
         print(f"wrote {path}", flush=True)
     table = table_one(summary)
     save_text(table_markdown(table), f"{TABLES_DIR}/table1.md")

@@ -72,6 +72,22 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
 def warmstart(config: dict, env_id: str, level: str, source: str, method: str, alpha_tag: str, seed: int) -> None:
     device = setup_torch(config)
     key = grid.RunKey(env_id, level, source, method, alpha_tag, seed)
+    identity = {"env": env_id, "expert_level": level, "source": source, "method": method,
+                "alpha": grid.alpha_value(alpha_tag), "seed": seed}
+    runner = methods.get(method).runner
+    if runner is not None:  # not a TD3 variant: the method runs every phase itself
+        env, spec = make_training_env(config, env_id)
+        actor_path, what = behavioural_actor_path(config, env_id, level, source)
+        rows = runner(config, env, spec, load_actor_state(actor_path, spec, config, what), seed, device,
+                      label=f"{method} {env_id} {level} {source} s{seed}")
+    else:
+        rows = _forked_run(config, key, device)
+    save_parquet(curve_frame(rows, identity), key.curve)
+    record_config(Path(key.curve).parent, "warmstart", key.fields, config)
+
+
+def _forked_run(config: dict, key: grid.RunKey, device) -> list[dict]:
+    env_id, level, source, method, alpha_tag, seed = (key.env, key.level, key.source, key.method, key.alpha, key.seed)
     path = key.pretrain_checkpoint
     checkpoint = load_torch(path, required=("identity", "settings", "run"), what="pretraining checkpoint")
     if checkpoint["settings"] != fork_settings(config, env_id):
@@ -85,8 +101,5 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
     run.load_state_dict(checkpoint["run"], source=path)
     run.reset_env(FORK_STREAM)
     run.advance(run.phases.total)
-    identity = {"env": env_id, "expert_level": level, "source": source, "method": method,
-                "alpha": grid.alpha_value(alpha_tag), "seed": seed}
-    save_parquet(curve_frame(run.rows, identity), key.curve)
-    record_config(Path(key.curve).parent, "warmstart", key.fields, config)
     run.evaluator.close()
+    return run.rows

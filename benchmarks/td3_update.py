@@ -1,0 +1,257 @@
+"""Benchmark of the TD3 update, the hot path of the study (not a test: run it by hand).
+
+    python benchmarks/td3_update.py                 # updates/s: reference vs project vs methods
+    python benchmarks/td3_update.py --mode train    # env steps/s of a train-expert run segment
+
+Mode `update` times, in one process with 1 torch thread and interleaved repetitions,
+  (a) `ReferenceTD3`: a plain eager TD3 update written here the way CleanRL's td3_continuous_action.py
+      writes it (two nn.Sequential critics, numpy replay sampling, Python-loop soft updates), and
+  (b) the project's update (`wsrl.td3.TD3.update`) and each registered method's,
+on identical shapes (HalfCheetah: obs 17, action 6; batch 256; 256-256 MLPs). It prints
+updates/s, the ratio to the reference, and the FLOP bound: a 256x256x256 GEMM measured in
+the same run gives GFLOP/s, and the update's FLOPs are counted from the layer sizes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+OBS, ACT, HIDDEN, BATCH = 17, 6, 256, 256
+
+
+# --- (a) the reference: CleanRL-style eager TD3 -------------------------------------------------
+class QNetwork(nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.fc1 = nn.Linear(OBS + ACT, HIDDEN)
+        self.fc2 = nn.Linear(HIDDEN, HIDDEN)
+        self.fc3 = nn.Linear(HIDDEN, 1)
+
+    def forward(self, x, a):
+        x = torch.cat([x, a], 1)
+        return self.fc3(F.relu(self.fc2(F.relu(self.fc1(x)))))
+
+
+class ActorNetwork(nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.fc1 = nn.Linear(OBS, HIDDEN)
+        self.fc2 = nn.Linear(HIDDEN, HIDDEN)
+        self.fc_mu = nn.Linear(HIDDEN, ACT)
+        self.register_buffer("action_scale", torch.ones(ACT))
+        self.register_buffer("action_bias", torch.zeros(ACT))
+
+    def forward(self, x):
+        x = F.relu(self.fc2(F.relu(self.fc1(x))))
+        return torch.tanh(self.fc_mu(x)) * self.action_scale + self.action_bias
+
+
+class ReferenceTD3:
+    """CleanRL's TD3 update, verbatim in structure (gamma, tau, noise, delay as protocol.md)."""
+
+    def __init__(self, seed: int = 0, buffer: dict | None = None):
+        torch.manual_seed(seed)
+        self.actor, self.qf1, self.qf2 = ActorNetwork(), QNetwork(), QNetwork()
+        self.target_actor, self.qf1_target, self.qf2_target = (copy.deepcopy(m) for m in (self.actor, self.qf1, self.qf2))
+        self.q_optimizer = torch.optim.Adam(list(self.qf1.parameters()) + list(self.qf2.parameters()), lr=3e-4)
+        self.actor_optimizer = torch.optim.Adam(list(self.actor.parameters()), lr=3e-4)
+        self.buffer = buffer
+        self.rng = np.random.default_rng(seed)
+        self.global_step = 0
+
+    def sample(self):
+        idx = self.rng.integers(0, len(self.buffer["obs"]), BATCH)
+        return tuple(torch.as_tensor(self.buffer[k][idx]) for k in ("obs", "act", "rew", "next_obs", "done"))
+
+    def update(self, batch=None, noise=None):
+        obs, act, rew, next_obs, done = batch if batch is not None else self.sample()
+        with torch.no_grad():
+            if noise is None:
+                noise = torch.randn_like(act) * 0.2
+            clipped_noise = noise.clamp(-0.5, 0.5) * self.target_actor.action_scale
+            next_state_actions = (self.target_actor(next_obs) + clipped_noise).clamp(-1.0, 1.0)
+            qf1_next_target = self.qf1_target(next_obs, next_state_actions)
+            qf2_next_target = self.qf2_target(next_obs, next_state_actions)
+            min_qf_next_target = torch.min(qf1_next_target, qf2_next_target)
+            next_q_value = rew.flatten() + (1 - done.flatten()) * 0.99 * min_qf_next_target.view(-1)
+        qf1_a_values = self.qf1(obs, act).view(-1)
+        qf2_a_values = self.qf2(obs, act).view(-1)
+        qf_loss = F.mse_loss(qf1_a_values, next_q_value) + F.mse_loss(qf2_a_values, next_q_value)
+        self.q_optimizer.zero_grad()
+        qf_loss.backward()
+        self.q_optimizer.step()
+        self.global_step += 1
+        if self.global_step % 2 == 0:
+            actor_loss = -self.qf1(obs, self.actor(obs)).mean()
+            self.actor_optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            for net, target in ((self.actor, self.target_actor), (self.qf1, self.qf1_target), (self.qf2, self.qf2_target)):
+                for param, target_param in zip(net.parameters(), target.parameters()):
+                    target_param.data.copy_(0.005 * param.data + (1 - 0.005) * target_param.data)
+
+
+# --- FLOP accounting ----------------------------------------------------------------------------------
+def mlp_macs(sizes: list[int]) -> int:
+    return sum(a * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+def update_flops(obs=OBS, act=ACT, hidden=HIDDEN, batch=BATCH, delay=2) -> float:
+    """FLOPs of one TD3 update, averaged over the policy delay (GEMMs only; 2 FLOPs per MAC).
+
+    critic step: target actor fwd, 2 target critics fwd, 2 critics fwd + bwd (input and weight grads)
+    actor step:  actor fwd, Q1 fwd + input-grad bwd, actor bwd (input and weight grads)
+    """
+    actor = 2 * batch * mlp_macs([obs, hidden, hidden, act])
+    critic = 2 * batch * mlp_macs([obs + act, hidden, hidden, 1])
+    critic_step = actor + 2 * critic + 2 * critic + 2 * 2 * critic
+    actor_step = actor + critic + critic + 2 * actor
+    return critic_step + actor_step / delay
+
+
+def gemm_gflops(n: int = 256, seconds: float = 1.0) -> float:
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(20):
+        a @ b
+    reps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        for _ in range(50):
+            a @ b
+        reps += 50
+    return 2 * n**3 * reps / (time.perf_counter() - start) / 1e9
+
+
+# --- harness -------------------------------------------------------------------------------------------
+def make_buffer(size: int = 100_000, seed: int = 0) -> dict:
+    rng = np.random.default_rng(seed)
+    return {
+        "obs": rng.standard_normal((size, OBS)).astype(np.float32),
+        "act": rng.uniform(-1, 1, (size, ACT)).astype(np.float32),
+        "rew": rng.standard_normal((size, 1)).astype(np.float32),
+        "next_obs": rng.standard_normal((size, OBS)).astype(np.float32),
+        "done": (rng.random((size, 1)) < 0.01).astype(np.float32),
+    }
+
+
+def project_agent(method: str | None, buffer: dict, compile_mode: str | None = None):
+    from wsrl import methods
+    from wsrl.buffer import ReplayBuffer
+    from wsrl.envs import EnvSpec
+    from wsrl.td3 import TD3, TD3Config
+
+    spec = EnvSpec("HalfCheetah-v5", OBS, ACT, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), 1000)
+    hp = TD3Config((HIDDEN, HIDDEN), BATCH, 3e-4, 3e-4, 0.99, 0.005, 0.2, 0.5, 2, 0.1, len(buffer["obs"]), 25000)
+    if method is None:
+        agent = TD3(spec, hp, "cpu", 0)
+    else:
+        m = methods.get(method)
+        alpha = BENCH_ALPHAS.get(method)
+        agent = m.agent(spec, hp, "cpu", 0, alpha=alpha, options=BENCH_OPTIONS.get(method, {}))
+        agent.load_actor(agent.actor.state_dict())
+    replay = ReplayBuffer(OBS, ACT, len(buffer["obs"]))
+    rows = np.concatenate([buffer["obs"], buffer["act"], buffer["rew"], buffer["next_obs"], 1 - buffer["done"]], 1)
+    replay.load_rows(torch.as_tensor(rows))
+
+    def step():
+        agent.update(replay.sample(BATCH, agent.generator), update_policy=True)
+
+    return step
+
+
+# α (or threshold / lr) and options each method is timed with: mid-grid values from protocol.md.
+BENCH_ALPHAS = {"ccl_pqd": 1e-3}
+BENCH_OPTIONS = {"ccl_pqd": {"measure_every": 500, "noise_samples": 500, "start_percentile": 0.5}}
+
+
+def time_updates(step, n: int) -> float:
+    start = time.perf_counter()
+    for _ in range(n):
+        step()
+    return n / (time.perf_counter() - start)
+
+
+def bench_updates(args) -> None:
+    from wsrl import methods
+
+    torch.set_num_threads(1)
+    buffer = make_buffer()
+    reference = ReferenceTD3(0, buffer)
+    candidates = {"reference (CleanRL-style eager)": reference.update, "wsrl TD3": project_agent(None, buffer)}
+    for name, method in methods.registry().items():
+        if method.agent is not None and not method.from_scratch and method.runner is None:
+            candidates[f"wsrl {name}"] = project_agent(name, buffer)
+    for step in candidates.values():  # warm-up (allocator, lazy init, compilation)
+        for _ in range(args.warmup):
+            step()
+    rates: dict[str, list[float]] = {name: [] for name in candidates}
+    for _ in range(args.repeats):  # interleaved: drift in machine speed hits every candidate alike
+        for name, step in candidates.items():
+            rates[name].append(time_updates(step, args.updates))
+    gflops = gemm_gflops()
+    bound = gflops * 1e9 / update_flops()
+    ref = statistics.median(rates["reference (CleanRL-style eager)"])
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} thread; batch {BATCH}, MLP {HIDDEN}-{HIDDEN}, "
+          f"obs {OBS}, action {ACT}; {args.repeats} x {args.updates} updates each, interleaved")
+    print(f"GEMM 256x256x256: {gflops:.1f} GFLOP/s; one TD3 update = {update_flops() / 1e6:.0f} MFLOP "
+          f"-> FLOP bound {bound:.0f} updates/s")
+    print(f"{'update':<34s} {'updates/s':>10s} {'(min-max)':>15s} {'vs reference':>13s} {'of bound':>9s}")
+    for name, values in rates.items():
+        med = statistics.median(values)
+        print(f"{name:<34s} {med:10.1f} {f'({min(values):.0f}-{max(values):.0f})':>15s} {med / ref:12.2f}x "
+              f"{med / bound:8.0%}")
+
+
+def bench_train(args) -> None:
+    """Env steps/s of a train-expert segment: the full loop (env, acting, buffer, updates, evaluation)."""
+    import tempfile
+
+    from wsrl import config as study_config
+    from wsrl.buffer import ReplayBuffer
+    from wsrl.evaluation import Evaluator
+    from wsrl.loop import START_STREAM, OffPolicyRun, Phases
+    from wsrl.stages.common import build_agent, make_training_env, setup_torch
+
+    config = study_config.load([Path(__file__).resolve().parent.parent / "config" / "config.yaml"])
+    device = setup_torch(config)
+    env, spec = make_training_env(config, "HalfCheetah-v5")
+    agent = build_agent(None, None, spec, config, device, 0)
+    buffer = ReplayBuffer(spec.obs_dim, spec.act_dim, config["td3"]["buffer_size"], device)
+    random_steps = 2000
+    phases = Phases.from_scratch(random_steps, random_steps + args.steps)
+    evaluator = Evaluator("HalfCheetah-v5", 0, config["evaluation"]["episodes"])
+    run = OffPolicyRun(agent, env, buffer, phases, evaluator, 0, config["evaluation"]["every_steps"], label="bench")
+    run.reset_env(START_STREAM)
+    run.advance(random_steps)
+    start = time.perf_counter()
+    run.advance(random_steps + args.steps)
+    elapsed = time.perf_counter() - start
+    print(f"train-expert segment on HalfCheetah-v5: {args.steps} steps with updates (evaluation every "
+          f"{config['evaluation']['every_steps']}) in {elapsed:.1f}s = {args.steps / elapsed:.1f} env steps/s")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--mode", choices=["update", "train"], default="update")
+    parser.add_argument("--updates", type=int, default=300, help="updates per timed repetition")
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--warmup", type=int, default=50)
+    parser.add_argument("--steps", type=int, default=10000, help="train mode: env steps with updates")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    bench_updates(args) if args.mode == "update" else bench_train(args)
+
+
+if __name__ == "__main__":
+    main()

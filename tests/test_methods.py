@@ -1,0 +1,180 @@
+"""The defining math of each constraint method, on hand-built tensors and tiny nets."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+import torch
+
+from helpers import ACT, OBS, SPEC, actor_grads, batch, td3_config
+from wsrl import methods
+from wsrl.td3 import TD3
+
+CCL_OPTIONS = {"measure_every": 500, "noise_samples": 64, "start_percentile": 0.5}
+
+
+def make(name: str, alpha=None, options=None, **hp):
+    agent = methods.get(name).agent(SPEC, td3_config(**hp), "cpu", 0, alpha=alpha, options=options or {})
+    agent.load_actor(copy.deepcopy(agent.actor.state_dict()) if name != "perturbation" else _actor_state())
+    return agent
+
+
+def _actor_state():
+    return TD3(SPEC, td3_config(), seed=5).actor.state_dict()
+
+
+def _twin(agent: TD3) -> TD3:
+    """Plain TD3 with the same actor and critic weights."""
+    td3 = TD3(SPEC, td3_config(), seed=0)
+    td3.actor.load_state_dict(agent.actor.state_dict())
+    td3.critic.load_state_dict(agent.critic.state_dict())
+    return td3
+
+
+def _norm(grads):
+    return float(torch.linalg.vector_norm(torch.stack([g.norm() for g in grads])))
+
+
+# --- grad_clip ------------------------------------------------------------------------------------
+def test_grad_clip_bounds_the_actor_gradient_norm():
+    b = batch(16)
+    clipped = make("grad_clip", alpha=1e-4)
+    raw = actor_grads(_twin(clipped), b)
+    assert _norm(raw) > 1e-4
+    assert _norm(actor_grads(clipped, b)) == pytest.approx(1e-4, rel=1e-5)
+    assert _norm(actor_grads(clipped, b)) <= 1e-4 * (1 + 1e-6)
+
+
+def test_grad_clip_leaves_small_gradients_unchanged():
+    b = batch(16)
+    agent = make("grad_clip", alpha=1e6)
+    for a, c in zip(actor_grads(_twin(agent), b), actor_grads(agent, b)):
+        assert torch.equal(a, c)
+
+
+# --- lr_reduction -----------------------------------------------------------------------------------
+def test_lr_reduction_scales_the_actor_step_with_its_lr():
+    b = batch(16)
+    deltas = []
+    for lr in (1e-5, 1e-4):
+        agent = make("lr_reduction", alpha=lr)
+        before = [p.clone() for p in agent.actor_params]
+        agent.update_actor(b)
+        deltas.append(torch.cat([(p - q).flatten() for p, q in zip(agent.actor_params, before)]))
+    # Adam's first step is -lr · g / (|g| + ε): proportional to lr for the same batch.
+    # (float32 parameters: the differences carry ~1e-7 absolute rounding)
+    torch.testing.assert_close(deltas[1], 10 * deltas[0], rtol=1e-2, atol=3e-7)
+    assert make("lr_reduction", alpha=3e-6).actor_opt.param_groups[0]["lr"] == 3e-6
+
+
+# --- bc_policy_penalty --------------------------------------------------------------------------------
+def test_bc_policy_penalty_alpha_one_is_td3_and_alpha_zero_is_bc():
+    b = batch(16)
+    agent = make("bc_policy_penalty", alpha=1.0)
+    for a, c in zip(actor_grads(_twin(agent), b), actor_grads(agent, b)):
+        torch.testing.assert_close(a, c, rtol=0, atol=0)
+    agent.alpha = 0.0
+    agent.actor_opt.zero_grad(set_to_none=True)
+    (agent.actor(b.obs) - b.action).square().mean().backward()
+    bc = [p.grad.clone() for p in agent.actor_params]
+    for a, c in zip(bc, actor_grads(agent, b)):
+        torch.testing.assert_close(a, c, rtol=0, atol=1e-9)
+
+
+# --- bc_q_penalty ----------------------------------------------------------------------------------------
+def test_bc_q_penalty_alpha_zero_is_td3_target():
+    b = batch(16)
+    agent = make("bc_q_penalty", alpha=0.0)
+    with torch.no_grad():  # move the policy away from the behaviour so the distance is not zero
+        for p in agent.actor_target.parameters():
+            p.add_(0.3)
+    td3 = _twin(agent)
+    td3.actor_target.load_state_dict(agent.actor_target.state_dict())
+    td3.critic_target.load_state_dict(agent.critic_target.state_dict())
+    td3.generator.set_state(agent.generator.get_state())
+    torch.testing.assert_close(agent.td_target(b), td3.td_target(b), rtol=0, atol=0)
+    agent.alpha = 0.5  # and a positive α lowers the bootstrapped targets
+    td3.generator.set_state(agent.generator.get_state())
+    y_td3 = td3.td_target(b)
+    assert (agent.td_target(b)[b.not_done == 1] < y_td3[b.not_done == 1]).all()
+
+
+# --- perturbation ---------------------------------------------------------------------------------------
+def test_perturbation_is_bounded_by_alpha_in_every_dimension():
+    agent = make("perturbation", alpha=0.1)
+    with torch.no_grad():  # saturate the tanh
+        for p in agent.actor.perturbation.parameters():
+            p.mul_(1000)
+    obs = torch.randn(512, OBS) * 10
+    behaviour_action = agent.actor.behaviour(obs)
+    xi = agent.actor.perturb(obs, behaviour_action)
+    assert xi.abs().max() <= 0.1 + 1e-7 and xi.abs().max() > 0.09
+    assert (agent.actor(obs) - behaviour_action).abs().max() <= 0.1 + 1e-6
+
+
+def test_perturbation_never_changes_the_behavioural_actor():
+    agent = make("perturbation", alpha=0.25)
+    behaviour = [p.clone() for p in agent.actor.behaviour.parameters()]
+    perturbation = [p.clone() for p in agent.actor.perturbation.parameters()]
+    for i in range(6):
+        agent.update(batch(16, seed=i), update_policy=True)
+    assert all(torch.equal(a, p) for a, p in zip(behaviour, agent.actor.behaviour.parameters()))
+    assert not all(torch.equal(a, p) for a, p in zip(perturbation, agent.actor.perturbation.parameters()))
+    assert all(not p.requires_grad for p in agent.actor.behaviour.parameters())
+
+
+# --- ccl_bc and ccl_pqd ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["ccl_bc", "ccl_pqd"])
+def test_ccl_with_alpha_one_reduces_to_td3(name):
+    b = batch(16)
+    agent = make(name, alpha=1.0, options=CCL_OPTIONS)
+    agent.refresh_alpha = lambda batch: None  # hold α at α_start = 1
+    for a, c in zip(actor_grads(_twin(agent), b), actor_grads(agent, b)):
+        torch.testing.assert_close(a, c, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("name", ["ccl_bc", "ccl_pqd"])
+def test_ccl_alpha_follows_the_measured_percentile(name):
+    agent = make(name, alpha=1e-3, options=CCL_OPTIONS)
+    agent.refresh_alpha(batch(16))
+    p = agent.log.pop()["confidence_p"]
+    from wsrl.methods.ccl import scheduled_alpha
+
+    assert agent.current_alpha() == pytest.approx(float(scheduled_alpha(torch.tensor(p), 1e-3, 0.5)))
+
+
+# --- ppo_ws ------------------------------------------------------------------------------------------------
+def test_ppo_policy_mean_starts_as_the_behavioural_actor():
+    from wsrl.methods.ppo_ws import PPOAgent
+
+    options = {"initial_std": 1.0, "lr": 3e-4}
+    behaviour = TD3(SPEC, td3_config(), seed=7).actor
+    agent = PPOAgent(SPEC, [16, 16], options, "cpu", seed=0)
+    agent.load_actor(behaviour.state_dict())
+    obs = torch.randn(64, OBS)
+    torch.testing.assert_close(agent.policy.distribution(obs).mean, behaviour(obs), rtol=0, atol=0)
+    assert torch.allclose(agent.policy.log_std.exp(), torch.ones(ACT))
+
+
+def test_gae_on_a_hand_computed_rollout():
+    import numpy as np
+
+    from wsrl.methods.ppo_ws import gae
+
+    rewards = np.array([1.0, 1.0, 1.0])
+    values = np.array([0.5, 0.5, 0.5])
+    next_values = np.array([0.5, 2.0, 0.5])  # step 1 is a truncation: bootstrap from V(final obs) = 2
+    terminated = np.array([0.0, 0.0, 1.0])
+    ends = np.array([0.0, 1.0, 1.0])
+    adv = gae(rewards, values, next_values, terminated, ends, discount=0.5, lam=0.5)
+    d2 = 1.0 - 0.5  # terminal: no bootstrap
+    d1 = 1.0 + 0.5 * 2.0 - 0.5
+    d0 = 1.0 + 0.5 * 0.5 - 0.5
+    np.testing.assert_allclose(adv, [d0 + 0.25 * d1, d1, d2])
+
+
+def test_every_method_module_declares_what_it_changes():
+    for name, method in methods.registry().items():
+        assert method.summary and method.name == name
+        assert (method.agent is None) == (method.runner is not None)

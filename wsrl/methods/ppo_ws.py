@@ -1,0 +1,196 @@
+"""Warm-started PPO: the on-policy reference point of the Pareto plots (paper section 6).
+
+A Gaussian policy N(μ(s), diag σ²) whose mean μ is the behavioural actor (same architecture,
+its weights loaded), a state-independent log σ, and a fresh value function. PPO with the
+usual MuJoCo settings (clipped surrogate 0.2, GAE λ 0.95, 2048-step rollouts, 10 epochs of
+minibatches of 64, Adam 3e-4 annealed, value clipping, advantage normalisation, gradient
+norm 0.5), all read from config. For a comparison on equal terms with the off-policy runs,
+it follows the same phases: no updates while collecting, value-function updates only in
+the critic-only phase, PPO from the policy phase on. Evaluation is deterministic (the mean).
+Time-limit truncations bootstrap from V(final observation); only terminations end returns.
+
+This is not a TD3 variant: the method supplies its own `runner`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import torch
+from torch import nn
+
+from wsrl.envs import training_seed
+from wsrl.evaluation import Evaluator
+from wsrl.loop import COLLECTION, POLICY, START_STREAM, Phases
+from wsrl.methods import ACTOR, Method
+from wsrl.nets import Actor, mlp
+from wsrl.td3 import RunningMeans
+
+OPTIONS = {
+    "rollout_steps": {"type": "integer", "minimum": 1},
+    "epochs": {"type": "integer", "minimum": 1},
+    "minibatch_size": {"type": "integer", "minimum": 1},
+    "clip": {"type": "number", "exclusiveMinimum": 0},
+    "gae_lambda": {"type": "number", "minimum": 0, "maximum": 1},
+    "discount": {"type": "number", "minimum": 0, "maximum": 1},
+    "lr": {"type": "number", "exclusiveMinimum": 0},
+    "anneal_lr": {"type": "boolean"},
+    "value_coef": {"type": "number", "minimum": 0},
+    "entropy_coef": {"type": "number", "minimum": 0},
+    "max_grad_norm": {"type": "number", "exclusiveMinimum": 0},
+    "initial_std": {"type": "number", "exclusiveMinimum": 0, "description": "σ at the start, in units of max_action"},
+}
+
+
+class GaussianPolicy(nn.Module):
+    def __init__(self, spec, hidden: list[int], initial_std: float):
+        super().__init__()
+        self.mean = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high)
+        self.log_std = nn.Parameter(torch.log(initial_std * self.mean.scale.clone()))
+
+    def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
+        return torch.distributions.Normal(self.mean(obs), self.log_std.exp())
+
+
+class PPOAgent:
+    """Policy + value function + one optimiser, as CleanRL's ppo_continuous_action."""
+
+    def __init__(self, spec, hidden: list[int], options: dict, device, seed: int):
+        torch.manual_seed(seed)
+        self.spec, self.options, self.device = spec, options, torch.device(device)
+        self.policy = GaussianPolicy(spec, hidden, options["initial_std"]).to(self.device)
+        self.value = mlp([spec.obs_dim, *hidden, 1]).to(self.device)
+        self.optimizer = torch.optim.Adam([*self.policy.parameters(), *self.value.parameters()], lr=options["lr"])
+        self.log = RunningMeans()
+
+    def load_actor(self, actor_state: dict) -> None:
+        self.policy.mean.load_state_dict(actor_state)
+
+    @torch.no_grad()
+    def act_batch(self, obs: np.ndarray) -> np.ndarray:
+        return self.policy.mean(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).cpu().numpy()
+
+    def update(self, rollout: dict, train_policy: bool, generator: torch.Generator) -> None:
+        o = self.options
+        n = rollout["obs"].shape[0]
+        for _ in range(o["epochs"]):
+            order = torch.randperm(n, generator=generator, device=self.device)
+            for start in range(0, n, o["minibatch_size"]):
+                idx = order[start:start + o["minibatch_size"]]
+                obs, returns, old_values = rollout["obs"][idx], rollout["returns"][idx], rollout["values"][idx]
+                value = self.value(obs).squeeze(-1)
+                clipped = old_values + (value - old_values).clamp(-o["clip"], o["clip"])
+                value_loss = 0.5 * torch.maximum((value - returns).square(), (clipped - returns).square()).mean()
+                loss = o["value_coef"] * value_loss
+                if train_policy:
+                    dist = self.policy.distribution(obs)
+                    log_ratio = dist.log_prob(rollout["actions"][idx]).sum(-1) - rollout["log_probs"][idx]
+                    ratio = log_ratio.exp()
+                    adv = rollout["advantages"][idx]
+                    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+                    surrogate = torch.maximum(-adv * ratio, -adv * ratio.clamp(1 - o["clip"], 1 + o["clip"])).mean()
+                    loss = loss + surrogate - o["entropy_coef"] * dist.entropy().sum(-1).mean()
+                self.optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                if train_policy:
+                    grads = [p.grad for p in self.policy.parameters() if p.grad is not None]
+                    self.log.add("actor_grad_norm", torch.nn.utils.get_total_norm(grads))
+                params = [*self.policy.parameters(), *self.value.parameters()]
+                torch.nn.utils.clip_grad_norm_([p for p in params if p.grad is not None], o["max_grad_norm"])
+                self.optimizer.step()
+                self.log.add("critic_loss", value_loss)
+
+
+def gae(rewards, values, next_values, terminated, episode_end, discount, lam):
+    """Generalised advantage estimation over one rollout (arrays of length T).
+
+    `next_values` is V of the next state (the final observation at a truncation);
+    `terminated` stops bootstrapping, `episode_end` (termination or truncation) stops the
+    λ-recursion from crossing into the next episode.
+    """
+    advantages = np.zeros_like(rewards)
+    running = 0.0
+    for t in reversed(range(len(rewards))):
+        delta = rewards[t] + discount * next_values[t] * (1.0 - terminated[t]) - values[t]
+        running = delta + discount * lam * (1.0 - episode_end[t]) * running
+        advantages[t] = running
+    return advantages
+
+
+def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: str) -> list[dict]:
+    """One warm-started PPO run; returns the evaluation rows (the curve)."""
+    options = {k: v for k, v in config["methods"]["ppo_ws"].items()}
+    agent = PPOAgent(spec, list(config["td3"]["hidden_sizes"]), options, device, seed)
+    agent.load_actor(actor_state)
+    phases = Phases.warm_start(config["phases"])
+    max_steps = config["envs"][spec.env_id].get("max_episode_steps")
+    evaluator = Evaluator(spec.env_id, seed, config["evaluation"]["episodes"], max_steps)
+    every = config["evaluation"]["every_steps"]
+    generator = torch.Generator(device=agent.device).manual_seed(seed)
+    low, high = spec.action_low, spec.action_high
+    rows, started = [], time.perf_counter()
+
+    def evaluate(step: int) -> None:
+        result = evaluator(agent.act_batch)
+        logged = agent.log.pop()
+        rows.append({"step": step, "phase": phases.phase_after(step), "return_mean": result.return_mean,
+                     "return_std": result.return_std, "success_rate": result.success_rate,
+                     "alpha_effective": math.nan, "confidence_p": math.nan,
+                     "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
+                     "critic_loss": logged.get("critic_loss", math.nan),
+                     "wall_seconds": time.perf_counter() - started})
+        print(f"[{label}] step {step:>8d}/{phases.total} {rows[-1]['phase']:<11s} eval {result.return_mean:10.1f} "
+              f"± {result.return_std:7.1f}  value-loss {rows[-1]['critic_loss']:10.4g}", flush=True)
+
+    obs, _ = env.reset(seed=training_seed(seed, START_STREAM))
+    step, updates_total = 0, math.ceil(phases.total / options["rollout_steps"])
+    evaluate(0)
+    for update in range(updates_total):
+        if options["anneal_lr"]:
+            for group in agent.optimizer.param_groups:
+                group["lr"] = options["lr"] * (1.0 - update / updates_total)
+        buffers = {k: [] for k in ("obs", "actions", "log_probs", "rewards", "terminated", "ends", "final_obs")}
+        for _ in range(min(options["rollout_steps"], phases.total - step)):
+            obs_t = torch.as_tensor(obs, dtype=torch.float32, device=agent.device)
+            with torch.no_grad():
+                dist = agent.policy.distribution(obs_t)
+                action = dist.sample()  # torch's global RNG, seeded by the agent
+                log_prob = dist.log_prob(action).sum(-1)
+            next_obs, reward, terminated, truncated, _ = env.step(np.clip(action.cpu().numpy(), low, high))
+            for key, value in (("obs", obs), ("actions", action.cpu().numpy()), ("log_probs", float(log_prob)),
+                               ("rewards", reward), ("terminated", float(terminated)),
+                               ("ends", float(terminated or truncated)), ("final_obs", next_obs)):
+                buffers[key].append(value)
+            obs = env.reset()[0] if terminated or truncated else next_obs
+            step += 1
+            if step % every == 0:
+                evaluate(step)
+        as_tensor = lambda key: torch.as_tensor(np.asarray(buffers[key], np.float32), device=agent.device)
+        states, next_states = as_tensor("obs"), as_tensor("final_obs")
+        with torch.no_grad():
+            values = agent.value(states).squeeze(-1)
+            next_values = agent.value(next_states).squeeze(-1)
+        rewards, terminated, ends = (np.asarray(buffers[k], np.float32) for k in ("rewards", "terminated", "ends"))
+        advantages = gae(rewards, values.cpu().numpy(), next_values.cpu().numpy(), terminated, ends,
+                         options["discount"], options["gae_lambda"])
+        advantages_t = torch.as_tensor(advantages, device=agent.device)
+        rollout = {"obs": states, "actions": as_tensor("actions"), "log_probs": as_tensor("log_probs"),
+                   "values": values, "advantages": advantages_t, "returns": advantages_t + values}
+        phase = phases.phase(step - 1)
+        if phase != COLLECTION:  # the same phases as the off-policy runs: value-only, then PPO
+            agent.update(rollout, train_policy=phase == POLICY, generator=generator)
+    evaluator.close()
+    return rows
+
+
+METHOD = Method(
+    name="ppo_ws",
+    summary="warm-started PPO (on-policy reference point): Gaussian policy with the behavioural mean",
+    agent=None,
+    loads=(ACTOR,),
+    options=OPTIONS,
+    changes_pretraining=True,
+    runner=run,
+)
