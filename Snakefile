@@ -23,6 +23,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/experts.smk"
 include: "workflow/rules/warmstart.smk"
 include: "workflow/rules/results.smk"
+include: "workflow/rules/diagnostics.smk"
 
 
 rule all:
@@ -32,3 +33,5 @@ rule all:
         grid.SUMMARY,
         plot_stage.figure_paths(STUDY),
         plot_stage.table_paths(),
+        diagnostics_stage.figure_paths(STUDY),
+        [f"{diagnostics_stage.RESULTS_DIR}/{name}.parquet" for name in diagnostics_stage.TABLES],

@@ -52,6 +52,15 @@ envs:
     demo_episodes: 1001
     methods: [ws_td3, ccl_pqd, bc_policy_penalty, ppo_ws]
 
+diagnostics:                 # Figs 4-7, 9: extrapolation error of Q_NL and Q_β
+  envs: [HalfCheetah-v5]
+  seeds: [0, 1, 2]
+  noise_samples: 1000        # ε ~ U(0, 1)^d per state
+  percentile_states: 1000    # states behind the mean percentile
+  histogram_states: 4
+  histogram_bins: 40
+  checkpoint_steps: [55000, 75000, 100000]
+
 methods:
   td3: {}
   ws_td3: {}

@@ -62,6 +62,15 @@ envs:
     demo_episodes: 1001
     methods: [ws_td3, ccl_pqd, ccl_bc, bc_policy_penalty, perturbation, grad_clip, lr_reduction, bc_q_penalty, ppo_ws]
 
+diagnostics:                 # Figs 4-7, 9: extrapolation error of Q_NL and Q_β
+  envs: [HalfCheetah-v5]
+  seeds: [0, 1, 2, 3, 4]
+  noise_samples: 1000
+  percentile_states: 1000
+  histogram_states: 4
+  histogram_bins: 40
+  checkpoint_steps: [55000, 100000, 200000, 500000]
+
 methods:
   td3: {}
   ws_td3: {}

@@ -51,6 +51,15 @@ envs:
     demo_episodes: 10
     methods: [ws_td3, ccl_pqd, ppo_ws]
 
+diagnostics:                 # Figs 4-7, 9: extrapolation error of Q_NL and Q_β
+  envs: [HalfCheetah-v5]
+  seeds: [0, 1]
+  noise_samples: 200
+  percentile_states: 64
+  histogram_states: 4
+  histogram_bins: 20
+  checkpoint_steps: [1800]
+
 methods:
   td3: {}
   ws_td3: {}

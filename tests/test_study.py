@@ -24,7 +24,7 @@ CURVE_DTYPES = {
     "alpha": "float64", "seed": "int64", "step": "int64", "phase": "string",
     "return_mean": "float64", "return_std": "float64", "success_rate": "float64",
     "alpha_effective": "float64", "confidence_p": "float64", "actor_grad_norm": "float64",
-    "critic_loss": "float64", "wall_seconds": "float64",
+    "critic_loss": "float64", "q_action_grad_norm": "float64", "wall_seconds": "float64",
 }
 SUMMARY_DTYPES = {
     "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
@@ -60,6 +60,8 @@ def _check_curve(curve: pd.DataFrame, config: dict, phases_allowed: set[str]) ->
     assert curve.loc[~policy, "actor_grad_norm"].isna().all()
     assert np.isfinite(curve.loc[policy, "actor_grad_norm"]).all() and (curve.loc[policy, "actor_grad_norm"] >= 0).all()
     assert (curve["wall_seconds"].diff().dropna() >= 0).all()
+    probed = curve[(curve["step"] > 0) & (curve["method"] != "ppo_ws")]  # PPO has no Q function
+    assert np.isfinite(probed["q_action_grad_norm"]).all() and (probed["q_action_grad_norm"] >= 0).all()
 
 
 # --- stage 1: train-expert -------------------------------------------------------------------------

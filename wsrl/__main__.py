@@ -35,6 +35,10 @@ def _parser() -> argparse.ArgumentParser:
     stage("aggregate", "all runs -> results/curves.parquet, results/summary.parquet").add_argument(
         "--env", help="one environment only (writes results/envs/<env>/)")
     stage("plot", "figures and Table I")
+    stage("diagnose", "extrapolation-error diagnostics of one run (Figs 4-7, 9)", "env", "level", "source", "seed")
+    stage("diagnostics-tables", "all diagnostics -> results/diagnostics/*.parquet")
+    stage("diagnostic-figures", "Figs 4, 5, 6, 9 for one env and level", "env", "level", "source")
+    stage("diagnostic-fig7", "Fig 7 for one env", "env", "source")
     return parser
 
 
@@ -80,6 +84,17 @@ def main(argv: list[str] | None = None) -> int:
             from wsrl.stages import plot
 
             plot.run(config)
+        elif args.stage.startswith("diagnos"):
+            from wsrl.stages import diagnostics
+
+            if args.stage == "diagnose":
+                diagnostics.diagnose(config, args.env, args.level, args.source, args.seed)
+            elif args.stage == "diagnostics-tables":
+                diagnostics.collect(config)
+            elif args.stage == "diagnostic-figures":
+                diagnostics.figures(config, args.env, args.level, args.source)
+            else:
+                diagnostics.figure7(config, args.env, args.source)
     except (config_module.ConfigError, CheckpointError, StageError) as exc:
         print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
         return 2

@@ -165,6 +165,24 @@ def _check_semantics(config: dict) -> None:
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
                 problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")
+    diagnostics = config["diagnostics"]
+    for i, env in enumerate(diagnostics["envs"]):
+        where = f"config.diagnostics.envs[{i}]"
+        if env not in config["envs"]:
+            problems.append(f"{where}: {env!r} is not in config.envs")
+        elif config["envs"][env]["expert"]["kind"] != "td3":
+            problems.append(f"{where}: {env!r} has a scripted expert; the diagnostics need a TD3 expert's critic (Q_β)")
+        elif "ws_td3" not in env_methods(config, env):
+            problems.append(f"{where}: {env!r} does not run ws_td3, whose pretraining gives Q_NL")
+    for i, seed in enumerate(diagnostics["seeds"]):
+        if seed not in config["seeds"]:
+            problems.append(f"config.diagnostics.seeds[{i}]: seed {seed} is not in config.seeds")
+    if diagnostics["histogram_states"] > diagnostics["percentile_states"]:
+        problems.append("config.diagnostics.histogram_states must not exceed config.diagnostics.percentile_states")
+    for i, step in enumerate(diagnostics["checkpoint_steps"]):
+        if not pre_policy < step <= phases["total_steps"]:
+            problems.append(f"config.diagnostics.checkpoint_steps[{i}]: {step} is not in the policy phase "
+                            f"({pre_policy}, {phases['total_steps']}]")
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
 

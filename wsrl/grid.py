@@ -25,6 +25,7 @@ PRETRAIN_DIR = "data/pretrain/{env}/{level}/{source}/{pretrain}/seed{seed}"
 PRETRAIN_CHECKPOINT = PRETRAIN_DIR + "/checkpoint.pt"
 RUN_DIR = "data/runs/{env}/{level}/{source}/{method}/{alpha}/seed{seed}"
 RUN_CURVE = RUN_DIR + "/curve.parquet"
+RUN_CHECKPOINT = RUN_DIR + "/checkpoints/step{step}.pt"
 CURVES = "results/curves.parquet"
 SUMMARY = "results/summary.parquet"
 

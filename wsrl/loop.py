@@ -24,6 +24,13 @@ from wsrl.envs import training_seed
 from wsrl.evaluation import Evaluator
 from wsrl.td3 import TD3
 
+
+def action_gradient_norm(q1, obs: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """Mean over the batch of ‖∇_a Q1(s, a)‖ at the given actions (paper section 3.4, Fig 7)."""
+    a = action.detach().requires_grad_(True)
+    (grad,) = torch.autograd.grad(q1(obs, a).sum(), a)
+    return grad.norm(dim=-1).mean()
+
 COLLECTION, CRITIC_ONLY, POLICY = "collection", "critic_only", "policy"
 PHASES = (COLLECTION, CRITIC_ONLY, POLICY)
 
@@ -67,6 +74,8 @@ class OffPolicyRun:
         self.evaluator, self.eval_every, self.label = evaluator, eval_every, label
         self.run_seed = run_seed
         self.rng = np.random.default_rng([run_seed, 7])  # exploration noise and random actions
+        # Batches of the evaluation-time probe (‖∇_a Q‖), apart from the training stream.
+        self.probe_generator = torch.Generator(device=agent.device).manual_seed(run_seed + 7)
         self.step = 0
         self.rows: list[dict] = []
         self.episode_return, self.last_episode_return, self.episodes = 0.0, math.nan, 0
@@ -125,6 +134,7 @@ class OffPolicyRun:
             "confidence_p": logged.get("confidence_p", math.nan),
             "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
             "critic_loss": logged.get("critic_loss", math.nan),
+            "q_action_grad_norm": self._action_gradient_norm(),
             "wall_seconds": self.elapsed_before + time.perf_counter() - self.started,
         }
         self.rows.append(row)
@@ -140,12 +150,21 @@ class OffPolicyRun:
         if on_eval is not None:
             on_eval(row)
 
+    def _action_gradient_norm(self) -> float:
+        if self.buffer.size < self.agent.hp.batch_size:
+            return math.nan
+        batch = self.buffer.sample(self.agent.hp.batch_size, self.probe_generator)
+        with torch.no_grad():
+            action = self.agent.actor(batch.obs)
+        return float(action_gradient_norm(self.agent.critic.q1, batch.obs, action))
+
     # --- fork support -------------------------------------------------------------------------------
     def state_dict(self) -> dict:
         return {
             "step": self.step,
             "rows": list(self.rows),
             "rng": self.rng.bit_generator.state,
+            "probe_generator": self.probe_generator.get_state(),
             "torch_rng": torch.get_rng_state(),
             "agent": self.agent.state_dict(),
             "buffer": self.buffer.state_dict(),
@@ -158,6 +177,7 @@ class OffPolicyRun:
         self.step = state["step"]
         self.rows = list(state["rows"])
         self.rng.bit_generator.state = state["rng"]
+        self.probe_generator.set_state(state["probe_generator"])
         torch.set_rng_state(state["torch_rng"])
         self.agent.load_state_dict(state["agent"], source)
         self.buffer.load_state_dict(state["buffer"], source)

@@ -22,6 +22,7 @@ EVALUATION = {
     "alpha_effective": "float64",  # α in effect at the evaluation (CCL: the scheduled α)
     "confidence_p": "float64",  # CCL: mean confidence percentile P since the last evaluation
     "actor_grad_norm": "float64",  # mean norm of the applied actor gradient since the last evaluation
+    "q_action_grad_norm": "float64",  # mean ‖∇_a Q1(s, a)‖ at a = π(s) on a sampled batch (Fig 7)
     "critic_loss": "float64",  # mean critic loss since the last evaluation
     "wall_seconds": "float64",  # wall time of the run (including its forked pretraining)
 }

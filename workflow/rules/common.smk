@@ -61,4 +61,5 @@ def pretrain_settings(wildcards):
 
 
 def warmstart_settings(wildcards):
-    return {**fork_settings(STUDY, wildcards.env), "method": method_options(wildcards.method)}
+    return {**fork_settings(STUDY, wildcards.env), "method": method_options(wildcards.method),
+            "checkpoint_steps": STUDY["diagnostics"]["checkpoint_steps"]}

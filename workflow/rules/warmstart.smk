@@ -35,6 +35,7 @@ rule warmstart:
         actor=behavioural_actor,
     output:
         curve=grid.RUN_CURVE,
+        checkpoints=expand(grid.RUN_CHECKPOINT, step=STUDY["diagnostics"]["checkpoint_steps"], allow_missing=True),
         config=grid.RUN_DIR + "/config.yaml",
     params:
         settings=warmstart_settings,

@@ -6,7 +6,7 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, seeds, sources, phases, evaluation, td3, demonstrations, bc, envs, methods]
+required: [device, torch_threads, seeds, sources, phases, evaluation, td3, demonstrations, bc, envs, methods, diagnostics]
 definitions:
   positive_int: {type: integer, minimum: 1}
   non_negative_int: {type: integer, minimum: 0}
@@ -137,6 +137,33 @@ properties:
           items: {enum: [bc, expert]}
           minItems: 1
           uniqueItems: true
+  diagnostics:
+    description: >
+      the paper's analyses of extrapolation error (Figs 4-7, 9) on Q_NL (the fresh critic after the
+      critic-only phase, from the shared pretraining) and Q_β (the expert's critic)
+    type: object
+    additionalProperties: false
+    required: [envs, seeds, noise_samples, percentile_states, histogram_states, histogram_bins, checkpoint_steps]
+    properties:
+      envs:
+        description: envs to analyse (they need a TD3 expert, for Q_β, and ws_td3 among their methods)
+        type: array
+        items: {type: string}
+        uniqueItems: true
+      seeds:
+        description: warm-start seeds to analyse (a subset of `seeds`)
+        type: array
+        items: {$ref: "#/definitions/non_negative_int"}
+        uniqueItems: true
+      noise_samples: {$ref: "#/definitions/positive_int", description: "ε ~ U(0, 1)^d samples per state (Figs 5, 6)"}
+      percentile_states: {$ref: "#/definitions/positive_int", description: "states behind the mean percentile (Fig 6)"}
+      histogram_states: {$ref: "#/definitions/positive_int", description: "states shown as histograms (Fig 6)"}
+      histogram_bins: {$ref: "#/definitions/positive_int"}
+      checkpoint_steps:
+        description: steps after the critic-only phase at which every warm-start run saves actor and critic
+        type: array
+        items: {$ref: "#/definitions/positive_int"}
+        uniqueItems: true
   methods:
     description: methods of the study and their alpha grids; options per method come from its module
     type: object

@@ -119,8 +119,12 @@ def gae(rewards, values, next_values, terminated, episode_end, discount, lam):
     return advantages
 
 
-def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: str) -> list[dict]:
-    """One warm-started PPO run; returns the evaluation rows (the curve)."""
+def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: str,
+        checkpoint_steps=(), save_checkpoint=None) -> list[dict]:
+    """One warm-started PPO run; returns the evaluation rows (the curve).
+
+    At each of `checkpoint_steps` it calls save_checkpoint(step, policy state, value state).
+    """
     options = {k: v for k, v in config["methods"]["ppo_ws"].items()}
     agent = PPOAgent(spec, list(config["td3"]["hidden_sizes"]), options, device, seed)
     agent.load_actor(actor_state)
@@ -139,7 +143,7 @@ def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: st
                      "return_std": result.return_std, "success_rate": result.success_rate,
                      "alpha_effective": math.nan, "confidence_p": math.nan,
                      "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
-                     "critic_loss": logged.get("critic_loss", math.nan),
+                     "critic_loss": logged.get("critic_loss", math.nan), "q_action_grad_norm": math.nan,
                      "wall_seconds": time.perf_counter() - started})
         print(f"[{label}] step {step:>8d}/{phases.total} {rows[-1]['phase']:<11s} eval {result.return_mean:10.1f} "
               f"± {result.return_std:7.1f}  value-loss {rows[-1]['critic_loss']:10.4g}", flush=True)
@@ -167,6 +171,8 @@ def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: st
             step += 1
             if step % every == 0:
                 evaluate(step)
+            if step in checkpoint_steps:
+                save_checkpoint(step, agent.policy.state_dict(), agent.value.state_dict())
         as_tensor = lambda key: torch.as_tensor(np.asarray(buffers[key], np.float32), device=agent.device)
         states, next_states = as_tensor("obs"), as_tensor("final_obs")
         with torch.no_grad():

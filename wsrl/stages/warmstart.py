@@ -74,19 +74,27 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
     key = grid.RunKey(env_id, level, source, method, alpha_tag, seed)
     identity = {"env": env_id, "expert_level": level, "source": source, "method": method,
                 "alpha": grid.alpha_value(alpha_tag), "seed": seed}
+    steps = config["diagnostics"]["checkpoint_steps"]
+
+    def save_checkpoint(step: int, actor: dict, critic: dict) -> None:
+        """Actor and critic at a configured step of the policy phase, for later analysis."""
+        save_torch({"identity": key.fields, "step": step, "actor": actor, "critic": critic},
+                   grid.RUN_CHECKPOINT.format(**key.fields, step=step))
+
     runner = methods.get(method).runner
     if runner is not None:  # not a TD3 variant: the method runs every phase itself
         env, spec = make_training_env(config, env_id)
         actor_path, what = behavioural_actor_path(config, env_id, level, source)
         rows = runner(config, env, spec, load_actor_state(actor_path, spec, config, what), seed, device,
-                      label=f"{method} {env_id} {level} {source} s{seed}")
+                      label=f"{method} {env_id} {level} {source} s{seed}", checkpoint_steps=steps,
+                      save_checkpoint=save_checkpoint)
     else:
-        rows = _forked_run(config, key, device)
+        rows = _forked_run(config, key, device, steps, save_checkpoint)
     save_parquet(curve_frame(rows, identity), key.curve)
     record_config(Path(key.curve).parent, "warmstart", key.fields, config)
 
 
-def _forked_run(config: dict, key: grid.RunKey, device) -> list[dict]:
+def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint) -> list[dict]:
     env_id, level, source, method, alpha_tag, seed = (key.env, key.level, key.source, key.method, key.alpha, key.seed)
     path = key.pretrain_checkpoint
     checkpoint = load_torch(path, required=("identity", "settings", "run"), what="pretraining checkpoint")
@@ -100,6 +108,9 @@ def _forked_run(config: dict, key: grid.RunKey, device) -> list[dict]:
     run = _new_run(config, env_id, seed, agent, spec, env, label=f"{method} α={alpha_tag} {env_id} {level} {source} s{seed}")
     run.load_state_dict(checkpoint["run"], source=path)
     run.reset_env(FORK_STREAM)
+    for step in sorted(checkpoint_steps):
+        run.advance(step)
+        save_checkpoint(step, agent.actor.state_dict(), agent.critic.state_dict())
     run.advance(run.phases.total)
     run.evaluator.close()
     return run.rows

@@ -1,0 +1,121 @@
+"""Validate the diagnostics of the smoke study (Figs 4-7, 9) and their math on hand-built tensors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from PIL import Image
+
+from wsrl import grid
+from wsrl.stages import diagnostics as diag
+
+
+def test_percentile_and_pca_on_hand_built_values():
+    q_ref = torch.tensor([2.0, 0.0])
+    q_noisy = torch.tensor([[1.0, 3.0, 1.5, 2.0], [1.0, 2.0, 3.0, 4.0]])
+    # share of noisy values strictly below Q(s, a_β): 2/4 and 0/4
+    assert diag.percentile_of(q_ref, q_noisy).tolist() == [50.0, 0.0]
+    points = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [4.0, 0.0, 0.01]])
+    projected = diag.pca_2d(points)
+    assert projected.shape == (3, 2)
+    np.testing.assert_allclose(np.abs(projected[:, 0]), [2.0, 0.0, 2.0], atol=1e-2)  # the x axis dominates
+
+
+def test_noisy_q_uses_unit_uniform_noise():
+    gen = torch.Generator().manual_seed(0)
+    q1 = lambda obs, action: action.sum(-1)
+    q_ref, q_noisy, noisy = diag.noisy_q(q1, torch.zeros(3, 2), torch.zeros(3, 4), 500, gen)
+    assert noisy.shape == (3, 500, 4) and noisy.min() >= 0 and noisy.max() < 1  # ε ~ U(0, 1)^d
+    assert (q_noisy > q_ref.unsqueeze(1)).all()
+
+
+@pytest.mark.study
+def test_diagnostic_tables(smoke_study, smoke_config):
+    d = smoke_config["diagnostics"]
+    combos = diag.runs(smoke_config)
+    assert combos
+    for name, schema in diag.TABLES.items():
+        table = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/{name}.parquet")
+        assert {c: str(t) for c, t in table.dtypes.items()} == schema, name
+        found = set(map(tuple, table[["env", "expert_level", "source", "seed"]].drop_duplicates().to_numpy().tolist()))
+        assert found == {(r["env"], r["level"], r["source"], r["seed"]) for r in combos}, name
+        if name == "action_grad_norm":  # no probe at step 0: the buffer is still empty
+            assert table.loc[table["step"] == 0, "q_action_grad_norm"].isna().all()
+            table = table[table["step"] > 0]
+        floats = table.select_dtypes("float64")
+        assert np.isfinite(floats.to_numpy()).all(), name
+
+    pct = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_percentiles.parquet")
+    assert pct["percentile"].between(0, 100).all()
+    assert set(pct["critic"]) == set(diag.CRITICS)
+    per_run = pct.groupby(["env", "expert_level", "source", "seed", "critic"]).size()
+    assert (per_run == d["percentile_states"]).all()
+
+    hist = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_histograms.parquet")
+    counts = hist.groupby(["env", "expert_level", "source", "seed", "critic", "state"])["count"].sum()
+    assert (counts == d["noise_samples"]).all(), "histogram counts match the noise samples"
+    assert (hist.groupby(["env", "expert_level", "source", "seed", "critic", "state"]).size() == d["histogram_bins"]).all()
+    assert hist["percentile"].between(0, 100).all()
+
+    frozen = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/frozen_q.parquet")
+    frozen_hist = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/frozen_q_histograms.parquet")
+    keys = ["env", "expert_level", "source", "seed", "set"]
+    assert set(frozen["set"]) == set(diag.FROZEN_SETS)
+    pd.testing.assert_series_equal(frozen.groupby(keys).size().rename("n"),
+                                   frozen_hist.groupby(keys)["count"].sum().rename("n"), check_dtype=False)
+
+    pca = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_pca.parquet")
+    per_critic = pca.groupby(["env", "expert_level", "source", "seed", "critic"])
+    assert (per_critic["is_behaviour"].sum() == 1).all() and (per_critic.size() == d["noise_samples"] + 1).all()
+
+    episode = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_episode.parquet")
+    steps = smoke_config["envs"]["HalfCheetah-v5"].get("max_episode_steps", 1000)
+    assert (episode.groupby(["env", "expert_level", "source", "seed", "critic"]).size() == steps).all()
+
+    norms = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/action_grad_norm.parquet")
+    critic_only = norms[norms["phase"] == "critic_only"]
+    assert len(critic_only) > 0 and (critic_only["q_action_grad_norm"] > 0).all()
+
+
+@pytest.mark.study
+def test_q_nl_is_the_shared_pretraining_critic(smoke_study, smoke_config):
+    """Fig 4's Q_NL values recompute from the `actor` pretraining checkpoint and the BC actor."""
+    from wsrl.envs import env_spec, make_env
+    from wsrl.nets import Actor, TwinCritic
+
+    run = next(r for r in diag.runs(smoke_config) if r["source"] == "bc")
+    hidden = smoke_config["td3"]["hidden_sizes"]
+    env = make_env(run["env"], smoke_config["envs"][run["env"]].get("max_episode_steps"))
+    spec = env_spec(env)
+    ckpt = torch.load(smoke_study / grid.PRETRAIN_CHECKPOINT.format(**run, pretrain="actor"), weights_only=False)
+    critic = TwinCritic(spec.obs_dim, spec.act_dim, hidden)
+    critic.load_state_dict(ckpt["run"]["agent"]["critic"])
+    actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high)
+    bc = torch.load(smoke_study / grid.BC_ACTOR.format(env=run["env"], level=run["level"]), weights_only=False)
+    actor.load_state_dict(bc["actor"])
+    states, actions, _ = diag.behavioural_episode(env, actor, run["seed"])
+    table = pd.read_parquet(smoke_study / diag.table_path("q_episode", **run))
+    q_nl = table[table["critic"] == "Q_NL"].sort_values("t")["q_behaviour"].to_numpy()
+    with torch.no_grad():
+        np.testing.assert_allclose(q_nl, critic.q1(states, actions).numpy(), rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.study
+def test_warm_start_runs_save_analysis_checkpoints(smoke_study, smoke_config):
+    for key in grid.warmstart_runs(smoke_config):
+        for step in smoke_config["diagnostics"]["checkpoint_steps"]:
+            ckpt = torch.load(smoke_study / grid.RUN_CHECKPOINT.format(**key.fields, step=step), weights_only=False)
+            assert ckpt["step"] == step and ckpt["actor"] and ckpt["critic"]
+
+
+@pytest.mark.study
+def test_diagnostic_figures_are_decodable(smoke_study, smoke_config):
+    paths = diag.figure_paths(smoke_config)
+    assert len(paths) == 4 * len({(r["env"], r["level"], r["source"]) for r in diag.runs(smoke_config)}) + 1
+    for path in paths:
+        with Image.open(smoke_study / path) as image:
+            assert image.format == "PNG"
+            image.load()
+            assert image.width > 200 and image.height > 200
