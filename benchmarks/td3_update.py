@@ -121,6 +121,51 @@ def update_flops(obs=OBS, act=ACT, hidden=HIDDEN, batch=BATCH, delay=2) -> float
     return critic_step + actor_step / delay
 
 
+def gemm_floor_step():
+    """Only the matrix products of one TD3 update (same shapes, no autograd, no optimiser):
+    what any fp32 implementation of these FLOPs pays at least, as MKL runs them here."""
+    B, O, A, H = BATCH, OBS, ACT, HIDDEN
+    g = torch.Generator().manual_seed(0)
+    r = lambda *shape: torch.randn(*shape, generator=g)
+    x_c, x_a, w_c0, w_c1, w_c2 = r(B, O + A), r(B, O), r(O + A, 2 * H), r(2, H, H), r(2, H, 1)
+    w_a0, w_a1, w_a2, h2, g2, gq, ha, ga = r(O, H), r(H, H), r(H, A), r(2, B, H), r(2, B, H), r(2, B, 1), r(B, H), r(B, A)
+    state = {"n": 0}
+
+    def critic_forward():
+        h = (x_c @ w_c0).view(B, 2, H).transpose(0, 1)
+        torch.bmm(torch.bmm(h, w_c1), w_c2)
+
+    def critic_backward():
+        torch.bmm(h2.transpose(1, 2), gq)
+        torch.bmm(gq, w_c2.transpose(1, 2))
+        torch.bmm(h2.transpose(1, 2), g2)
+        d = torch.bmm(g2, w_c1.transpose(1, 2))
+        x_c.t() @ d.transpose(0, 1).reshape(B, 2 * H)
+
+    def actor_forward():
+        ((x_a @ w_a0) @ w_a1) @ w_a2
+
+    def actor_backward():
+        ha.t() @ ga
+        d = ga @ w_a2.t()
+        ha.t() @ d
+        x_a.t() @ (d @ w_a1.t())
+
+    def step():
+        actor_forward()  # target actor
+        critic_forward()  # target critics
+        critic_forward()
+        critic_backward()
+        state["n"] += 1
+        if state["n"] % 2 == 0:  # delayed actor step: actor, Q1 forward and input-gradient backward
+            actor_forward()
+            (((x_c @ w_c0[:, :H]) @ w_c1[0]) @ w_c2[0])
+            ((gq[0] @ w_c2[0].t()) @ w_c1[0].t()) @ w_c0[:, :H].t()
+            actor_backward()
+
+    return step
+
+
 def gemm_gflops(n: int = 256, seconds: float = 1.0) -> float:
     a, b = torch.randn(n, n), torch.randn(n, n)
     for _ in range(20):
@@ -155,11 +200,12 @@ def project_agent(method: str | None, buffer: dict, compile_mode: str | None = N
     hp = TD3Config((HIDDEN, HIDDEN), BATCH, 3e-4, 3e-4, 0.99, 0.005, 0.2, 0.5, 2, 0.1, len(buffer["obs"]), 25000)
     if method is None:
         agent = TD3(spec, hp, "cpu", 0)
-    else:
-        m = methods.get(method)
-        alpha = BENCH_ALPHAS.get(method)
-        agent = m.agent(spec, hp, "cpu", 0, alpha=alpha, options=BENCH_OPTIONS.get(method, {}))
-        agent.load_actor(agent.actor.state_dict())
+    else:  # each method with the first α and the options of the default config
+        settings = dict(default_config()["methods"][method])
+        alpha = settings.pop("alphas", [None])[0]
+        agent = methods.get(method).agent(spec, hp, "cpu", 0, alpha=alpha, options=settings)
+        agent.load_actor(copy.deepcopy(agent.actor.state_dict()) if method != "perturbation"
+                         else ActorLike(spec).state_dict())
     replay = ReplayBuffer(OBS, ACT, len(buffer["obs"]))
     rows = np.concatenate([buffer["obs"], buffer["act"], buffer["rew"], buffer["next_obs"], 1 - buffer["done"]], 1)
     replay.load_rows(torch.as_tensor(rows))
@@ -170,9 +216,17 @@ def project_agent(method: str | None, buffer: dict, compile_mode: str | None = N
     return step
 
 
-# α (or threshold / lr) and options each method is timed with: mid-grid values from protocol.md.
-BENCH_ALPHAS = {"ccl_pqd": 1e-3}
-BENCH_OPTIONS = {"ccl_pqd": {"measure_every": 500, "noise_samples": 500, "start_percentile": 0.5}}
+def default_config() -> dict:
+    from wsrl import config as study_config
+
+    return study_config.load([Path(__file__).resolve().parent.parent / "config" / "config.yaml"])
+
+
+def ActorLike(spec):
+    """A behavioural actor (random weights) for methods that wrap one (perturbation)."""
+    from wsrl.nets import Actor
+
+    return Actor(spec.obs_dim, spec.act_dim, [HIDDEN, HIDDEN], spec.action_low, spec.action_high)
 
 
 def time_updates(step, n: int) -> float:
@@ -188,7 +242,8 @@ def bench_updates(args) -> None:
     torch.set_num_threads(1)
     buffer = make_buffer()
     reference = ReferenceTD3(0, buffer)
-    candidates = {"reference (CleanRL-style eager)": reference.update, "wsrl TD3": project_agent(None, buffer)}
+    candidates = {"reference (CleanRL-style eager)": reference.update, "wsrl TD3": project_agent(None, buffer),
+                  "GEMM floor (matmuls only)": gemm_floor_step()}
     for name, method in methods.registry().items():
         if method.agent is not None and not method.from_scratch and method.runner is None:
             candidates[f"wsrl {name}"] = project_agent(name, buffer)
@@ -207,6 +262,7 @@ def bench_updates(args) -> None:
     print(f"GEMM 256x256x256: {gflops:.1f} GFLOP/s; one TD3 update = {update_flops() / 1e6:.0f} MFLOP "
           f"-> FLOP bound {bound:.0f} updates/s")
     print(f"{'update':<34s} {'updates/s':>10s} {'(min-max)':>15s} {'vs reference':>13s} {'of bound':>9s}")
+    print("(GEMM floor: the update's matrix products alone; no fp32 implementation of these FLOPs beats it)")
     for name, values in rates.items():
         med = statistics.median(values)
         print(f"{name:<34s} {med:10.1f} {f'({min(values):.0f}-{max(values):.0f})':>15s} {med / ref:12.2f}x "

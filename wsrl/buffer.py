@@ -47,7 +47,7 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int, generator: torch.Generator) -> Batch:
         index = torch.randint(0, self.size, (batch_size,), generator=generator, device=self.device)
-        return self.split(self.storage[index])
+        return self.split(torch.index_select(self.storage, 0, index))
 
     # --- persistence: transitions in insertion order, oldest first ---------------------------
     def ordered(self) -> torch.Tensor:

@@ -51,7 +51,10 @@ class RunningMeans:
 
     def add(self, name: str, value: torch.Tensor) -> None:
         value = value.detach()
-        self._sums[name] = self._sums[name] + value if name in self._sums else value.clone()
+        if name in self._sums:
+            self._sums[name].add_(value)
+        else:
+            self._sums[name] = value.clone()
         self._counts[name] = self._counts.get(name, 0) + 1
 
     def pop(self) -> dict[str, float]:
@@ -86,8 +89,9 @@ class TD3:
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         # The actor's trainable parameters (a method may freeze part of its actor).
         self.actor_params = [p for p in self.actor.parameters() if p.requires_grad]
-        self.actor_opt = torch.optim.Adam(self.actor_params, lr=self.actor_lr, foreach=True)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_lr, foreach=True)
+        # Fused Adam: one kernel per step for all parameters (measured faster than foreach on CPU).
+        self.actor_opt = torch.optim.Adam(self.actor_params, lr=self.actor_lr, fused=True)
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=hp.critic_lr, fused=True)
 
         self.action_low = torch.as_tensor(spec.action_low, device=self.device)
         self.action_high = torch.as_tensor(spec.action_high, device=self.device)

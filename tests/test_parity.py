@@ -1,0 +1,74 @@
+"""Parity: the project's TD3 update equals a plain CleanRL-style eager update (benchmarks/)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+
+from td3_update import ACT, HIDDEN, OBS, ReferenceTD3  # noqa: E402
+
+from wsrl.buffer import Batch  # noqa: E402
+from wsrl.envs import EnvSpec  # noqa: E402
+from wsrl.td3 import TD3, TD3Config  # noqa: E402
+
+SPEC = EnvSpec("HalfCheetah-v5", OBS, ACT, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), 1000)
+
+
+def assert_parity(mine: torch.Tensor, theirs: torch.Tensor) -> None:
+    """Float tolerance for Adam: a single Adam step is ~lr = 3e-4 per weight, and its
+    normalisation can amplify float rounding where a gradient is ~0, so a few elements may
+    differ by a few 1e-6; the bulk must agree to float precision."""
+    torch.testing.assert_close(mine, theirs, rtol=1e-4, atol=2e-5)
+    assert (mine - theirs).abs().mean() < 1e-7
+
+
+def copy_reference_into(agent: TD3, ref: ReferenceTD3) -> None:
+    """Load the reference's weights into the project's agent (twin weights are [2, in, out])."""
+    with torch.no_grad():
+        for net, target in ((ref.qf1, 0), (ref.qf2, 1)):
+            for i, layer in enumerate((net.fc1, net.fc2, net.fc3)):
+                agent.critic.weights[i][target].copy_(layer.weight.t())
+                agent.critic.biases[i][target, 0].copy_(layer.bias)
+        for mine, theirs in zip([m for m in agent.actor.net if isinstance(m, torch.nn.Linear)],
+                                (ref.actor.fc1, ref.actor.fc2, ref.actor.fc_mu)):
+            mine.weight.copy_(theirs.weight)
+            mine.bias.copy_(theirs.bias)
+        agent.critic_target.load_state_dict(agent.critic.state_dict())
+        agent.actor_target.load_state_dict(agent.actor.state_dict())
+
+
+def test_project_update_matches_the_reference_update():
+    hp = TD3Config((HIDDEN, HIDDEN), 64, 3e-4, 3e-4, 0.99, 0.005, 0.2, 0.5, 2, 0.1, 1000, 0)
+    agent = TD3(SPEC, hp, "cpu", seed=1)
+    ref = ReferenceTD3(seed=0)
+    copy_reference_into(agent, ref)
+    data = torch.Generator().manual_seed(3)
+    for _ in range(6):
+        obs, next_obs = torch.randn(64, OBS, generator=data), torch.randn(64, OBS, generator=data)
+        act = torch.rand(64, ACT, generator=data) * 2 - 1
+        rew = torch.randn(64, generator=data)
+        done = (torch.rand(64, generator=data) < 0.2).float()
+        # The same smoothing noise: the reference draws what the agent's generator will draw.
+        probe = torch.Generator().manual_seed(0)
+        probe.set_state(agent.generator.get_state())
+        noise = torch.randn(64, ACT, generator=probe) * 0.2
+        ref.update((obs, act, rew.unsqueeze(1), next_obs, done.unsqueeze(1)), noise)
+        agent.update(Batch(obs, act, rew, next_obs, 1 - done), update_policy=True)
+    for a, b in zip([m for m in agent.actor.net if isinstance(m, torch.nn.Linear)],
+                                   (ref.actor.fc1, ref.actor.fc2, ref.actor.fc_mu)):
+        assert_parity(a.weight, b.weight)
+    for net, twin in ((ref.qf1, 0), (ref.qf2, 1)):
+        for i, layer in enumerate((net.fc1, net.fc2, net.fc3)):
+            assert_parity(agent.critic.weights[i][twin], layer.weight.t())
+            assert_parity(agent.critic.biases[i][twin, 0], layer.bias)
+    for net, twin in ((ref.qf1_target, 0), (ref.qf2_target, 1)):
+        assert_parity(agent.critic_target.weights[1][twin], net.fc2.weight.t())
+    # The updates moved the weights (the comparison is not between untouched copies).
+    fresh = ReferenceTD3(seed=0)
+    assert not torch.allclose(ref.qf1.fc2.weight, fresh.qf1.fc2.weight)
+    assert not torch.allclose(ref.actor.fc2.weight, fresh.actor.fc2.weight)
