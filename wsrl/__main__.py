@@ -7,38 +7,75 @@ Every stage reads the study config (`--config`, several files merge like Snakema
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from pathlib import Path
 
 DEFAULT_CONFIG = "config/config.yaml"
+
+# stage -> (help, required arguments, "module:function" called as function(config, *arguments))
+STAGES = {
+    "check-config": ("validate the config and print the size of its grid", (), "wsrl.__main__:check_config"),
+    "train-expert": ("TD3 from scratch; snapshots at each expert level", ("env", "seed"),
+                     "wsrl.stages.train_expert:run"),
+    "rollout": ("demonstrations from an expert", ("env", "level"), "wsrl.stages.rollout:run"),
+    "bc": ("behaviour cloning on the demonstrations", ("env", "level"), "wsrl.stages.bc:run"),
+    "pretrain": ("collection + critic-only phases of warm-start runs", ("env", "level", "source", "pretrain", "seed"),
+                 "wsrl.stages.warmstart:pretrain"),
+    "warmstart": ("the policy phase of one warm-start run", ("env", "level", "source", "method", "alpha", "seed"),
+                  "wsrl.stages.warmstart:warmstart"),
+    "aggregate": ("all runs -> results/curves.parquet, results/summary.parquet", (), "wsrl.stages.aggregate:run"),
+    "plot": ("figures and Table I", (), "wsrl.stages.plot:run"),
+    "diagnose": ("extrapolation-error diagnostics of one run (Figs 4-7, 9)", ("env", "level", "source", "seed"),
+                 "wsrl.stages.diagnostics:diagnose"),
+    "diagnostics-tables": ("all diagnostics -> results/diagnostics/*.parquet", (), "wsrl.stages.diagnostics:collect"),
+    "diagnostic-figures": ("Figs 4, 5, 6, 9 for one env, level and source", ("env", "level", "source"),
+                           "wsrl.stages.diagnostics:figures"),
+    "diagnostic-fig7": ("Fig 7 for one env and source", ("env", "source"), "wsrl.stages.diagnostics:figure7"),
+}
+
+
+def check_config(config: dict) -> None:
+    from wsrl import grid
+
+    runs = grid.warmstart_runs(config)
+    td3 = sum(len(grid.td3_seeds(config, env)) for env in config["envs"])
+    print(f"config OK: {len(runs)} warm-start runs, {td3} TD3-from-scratch runs")
+
+
+def check_arguments(config: dict, args: argparse.Namespace) -> None:
+    """Stage arguments must name what the config defines (env, expert level, source, method)."""
+    from wsrl import grid
+    from wsrl.config import ConfigError, env_methods, env_sources
+
+    env = getattr(args, "env", None)
+    if env is None:
+        return
+    if env not in config["envs"]:
+        raise ConfigError(f"--env {env}: not in config.envs ({', '.join(config['envs'])})")
+    checks = (("level", grid.levels(config, env)), ("source", env_sources(config, env)),
+              ("method", env_methods(config, env)))
+    for name, allowed in checks:
+        value = getattr(args, name, None)
+        if value is not None and value not in allowed:
+            raise ConfigError(f"--{name} {value}: {env} is configured with {', '.join(map(str, allowed))}")
+    alpha = getattr(args, "alpha", None)
+    if alpha is not None and alpha not in grid.alpha_tags(config, args.method):
+        raise ConfigError(f"--alpha {alpha}: {args.method} is configured with {', '.join(grid.alpha_tags(config, args.method))}")
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wsrl", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="stage", required=True)
-
-    def stage(name: str, help_: str, *args: str) -> argparse.ArgumentParser:
+    for name, (help_, arguments, _) in STAGES.items():
         p = sub.add_parser(name, help=help_)
         p.add_argument("--config", nargs="+", default=[DEFAULT_CONFIG], metavar="FILE",
                        help=f"config file(s), merged in order (default {DEFAULT_CONFIG})")
-        for arg in args:
+        for arg in arguments:
             p.add_argument(f"--{arg}", required=True, type=int if arg == "seed" else str)
-        return p
-
-    stage("check-config", "validate the config and print the size of its grid")
-    stage("train-expert", "TD3 from scratch; snapshots at each expert level", "env", "seed")
-    stage("rollout", "demonstrations from an expert", "env", "level")
-    stage("bc", "behaviour cloning on the demonstrations", "env", "level")
-    stage("pretrain", "collection + critic-only phases of warm-start runs", "env", "level", "source", "pretrain", "seed")
-    stage("warmstart", "the policy phase of one warm-start run", "env", "level", "source", "method", "alpha", "seed")
-    stage("aggregate", "all runs -> results/curves.parquet, results/summary.parquet").add_argument(
-        "--env", help="one environment only (writes results/envs/<env>/)")
-    stage("plot", "figures and Table I")
-    stage("diagnose", "extrapolation-error diagnostics of one run (Figs 4-7, 9)", "env", "level", "source", "seed")
-    stage("diagnostics-tables", "all diagnostics -> results/diagnostics/*.parquet")
-    stage("diagnostic-figures", "Figs 4, 5, 6, 9 for one env and level", "env", "level", "source")
-    stage("diagnostic-fig7", "Fig 7 for one env", "env", "source")
+        if name == "aggregate":
+            p.add_argument("--env", help="one environment only (writes results/envs/<env>/)")
     return parser
 
 
@@ -48,53 +85,15 @@ def main(argv: list[str] | None = None) -> int:
     from wsrl.io import CheckpointError
     from wsrl.stages.common import StageError
 
+    _, arguments, target = STAGES[args.stage]
+    module, function = target.split(":")
+    values = [getattr(args, a) for a in arguments]
+    if args.stage == "aggregate":
+        values = [args.env]
     try:
         config = config_module.load([Path(p) for p in args.config])
-        if args.stage == "check-config":
-            from wsrl import grid
-
-            runs = grid.warmstart_runs(config)
-            td3 = sum(len(grid.td3_seeds(config, env)) for env in config["envs"])
-            print(f"config OK: {len(runs)} warm-start runs, {td3} TD3-from-scratch runs")
-        elif args.stage == "train-expert":
-            from wsrl.stages import train_expert
-
-            train_expert.run(config, args.env, args.seed)
-        elif args.stage == "rollout":
-            from wsrl.stages import rollout
-
-            rollout.run(config, args.env, args.level)
-        elif args.stage == "bc":
-            from wsrl.stages import bc
-
-            bc.run(config, args.env, args.level)
-        elif args.stage == "pretrain":
-            from wsrl.stages import warmstart
-
-            warmstart.pretrain(config, args.env, args.level, args.source, args.pretrain, args.seed)
-        elif args.stage == "warmstart":
-            from wsrl.stages import warmstart
-
-            warmstart.warmstart(config, args.env, args.level, args.source, args.method, args.alpha, args.seed)
-        elif args.stage == "aggregate":
-            from wsrl.stages import aggregate
-
-            aggregate.run(config, args.env)
-        elif args.stage == "plot":
-            from wsrl.stages import plot
-
-            plot.run(config)
-        elif args.stage.startswith("diagnos"):
-            from wsrl.stages import diagnostics
-
-            if args.stage == "diagnose":
-                diagnostics.diagnose(config, args.env, args.level, args.source, args.seed)
-            elif args.stage == "diagnostics-tables":
-                diagnostics.collect(config)
-            elif args.stage == "diagnostic-figures":
-                diagnostics.figures(config, args.env, args.level, args.source)
-            else:
-                diagnostics.figure7(config, args.env, args.source)
+        check_arguments(config, args)
+        getattr(importlib.import_module(module), function)(config, *values)
     except (config_module.ConfigError, CheckpointError, StageError) as exc:
         print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
         return 2

@@ -10,14 +10,16 @@ from wsrl.methods import ACTOR, Method
 from wsrl.td3 import TD3
 
 
-def penalised_actor_loss(q1, action, buffer_action, alpha):
-    return alpha * -q1.mean() + (1 - alpha) * (action - buffer_action).square().mean()
-
-
 class BCPolicyPenalty(TD3):
+    def penalty_alpha(self, batch):
+        """The α weighing the two terms (constant here; CCL-BC schedules it)."""
+        return self.alpha
+
     def actor_backward(self, batch):
+        alpha = self.penalty_alpha(batch)
         action = self.actor(batch.obs)
-        loss = penalised_actor_loss(self.critic.q1(batch.obs, action), action, batch.action, self.alpha)
+        q1 = self.critic.q1(batch.obs, action)
+        loss = alpha * -q1.mean() + (1 - alpha) * (action - batch.action).square().mean()
         loss.backward(inputs=self.actor_params)
 
 

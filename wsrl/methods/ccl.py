@@ -59,7 +59,8 @@ def scheduled_alpha(percentile: torch.Tensor, alpha_start: float, start_percenti
 class ConfidenceSchedule:
     """Mixin for a TD3 subclass: keeps `self.scheduled` (α) up to date before each actor update."""
 
-    def init_schedule(self) -> None:
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
         self.scheduled = torch.tensor(float(self.alpha), device=self.device)
         self._measured_at: int | None = None
 

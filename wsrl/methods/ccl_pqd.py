@@ -29,10 +29,6 @@ def pqd_direction(g_d: torch.Tensor, g_q: torch.Tensor, alpha) -> torch.Tensor:
 
 
 class CCLPQD(ConfidenceSchedule, TD3):
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.init_schedule()
-
     def actor_backward(self, batch):
         self.refresh_alpha(batch)
         action = self.actor(batch.obs)
