@@ -129,6 +129,7 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
     names = sorted(runs["method"].unique())
     palette = dict(zip(names, sns.color_palette("tab10" if len(names) <= 10 else "tab20", len(names))))
+    markers = dict(zip(names, "osD^vPX*<>hp" * 2))  # shape as well as colour: many methods share a panel
     for ax, panel in zip(axes.flat, panels):
         points = runs[runs["panel"] == panel].reset_index(drop=True)
         on_front = pareto_front(points["max_drop"], points["max_performance"])
@@ -136,8 +137,8 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
         # The boundary of the region the front dominates: flat up to each point, then down.
         ax.step(front["max_drop"], front["max_performance"], where="pre", color="0.6", lw=1.2, zorder=1)
         for method, group in points.groupby("method"):
-            ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], label=method, zorder=2,
-                       edgecolor="black", linewidth=0.4)
+            ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], marker=markers[method],
+                       label=method, zorder=2, edgecolor="black", linewidth=0.4, s=40)
         for row, is_front in zip(points.itertuples(), on_front):
             text = "" if math.isnan(row.alpha) else f"{row.alpha:g}"
             ax.annotate(text, (row.max_drop, row.max_performance), fontsize=6, xytext=(3, 3),
@@ -148,7 +149,7 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     handles = [matplotlib.lines.Line2D([], [], color="0.6", lw=1.2, label="Pareto front")]
-    handles += [matplotlib.lines.Line2D([], [], marker="o", ls="", color=c, markeredgecolor="black",
+    handles += [matplotlib.lines.Line2D([], [], marker=markers[m], ls="", color=c, markeredgecolor="black",
                                         markeredgewidth=0.4, label=m) for m, c in palette.items()]
     labels = [h.get_label() for h in handles]
     fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
