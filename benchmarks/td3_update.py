@@ -271,8 +271,6 @@ def bench_updates(args) -> None:
 
 def bench_train(args) -> None:
     """Env steps/s of a train-expert segment: the full loop (env, acting, buffer, updates, evaluation)."""
-    import tempfile
-
     from wsrl import config as study_config
     from wsrl.buffer import ReplayBuffer
     from wsrl.evaluation import Evaluator

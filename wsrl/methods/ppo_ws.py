@@ -173,16 +173,15 @@ def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: st
                 evaluate(step)
             if step in checkpoint_steps:
                 save_checkpoint(step, agent.policy.state_dict(), agent.value.state_dict())
-        as_tensor = lambda key: torch.as_tensor(np.asarray(buffers[key], np.float32), device=agent.device)
-        states, next_states = as_tensor("obs"), as_tensor("final_obs")
+        arrays = {key: np.asarray(items, np.float32) for key, items in buffers.items()}
+        tensors = {key: torch.as_tensor(array, device=agent.device) for key, array in arrays.items()}
         with torch.no_grad():
-            values = agent.value(states).squeeze(-1)
-            next_values = agent.value(next_states).squeeze(-1)
-        rewards, terminated, ends = (np.asarray(buffers[k], np.float32) for k in ("rewards", "terminated", "ends"))
-        advantages = gae(rewards, values.cpu().numpy(), next_values.cpu().numpy(), terminated, ends,
-                         options["discount"], options["gae_lambda"])
+            values = agent.value(tensors["obs"]).squeeze(-1)
+            next_values = agent.value(tensors["final_obs"]).squeeze(-1)
+        advantages = gae(arrays["rewards"], values.cpu().numpy(), next_values.cpu().numpy(), arrays["terminated"],
+                         arrays["ends"], options["discount"], options["gae_lambda"])
         advantages_t = torch.as_tensor(advantages, device=agent.device)
-        rollout = {"obs": states, "actions": as_tensor("actions"), "log_probs": as_tensor("log_probs"),
+        rollout = {"obs": tensors["obs"], "actions": tensors["actions"], "log_probs": tensors["log_probs"],
                    "values": values, "advantages": advantages_t, "returns": advantages_t + values}
         phase = phases.phase(step - 1)
         if phase != COLLECTION:  # the same phases as the off-policy runs: value-only, then PPO
