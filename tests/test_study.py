@@ -253,3 +253,18 @@ def test_table_one_has_a_row_per_method_and_alpha(smoke_study, smoke_config):
 
 def test_methods_of_the_study_are_registered(smoke_config):
     assert set(smoke_config["methods"]) <= set(methods.registry())
+
+
+def test_a_fork_from_a_stale_pretraining_is_refused(smoke_study, smoke_config, monkeypatch, tmp_path):
+    """A hand-run warmstart with another config does not silently continue an old checkpoint."""
+    import copy
+
+    from wsrl.io import CheckpointError
+    from wsrl.stages.warmstart import warmstart
+
+    key = next(k for k in grid.warmstart_runs(smoke_config) if k.pretrain_checkpoint is not None)
+    changed = copy.deepcopy(smoke_config)
+    changed["td3"]["tau"] = 0.01
+    monkeypatch.chdir(smoke_study)
+    with pytest.raises(CheckpointError, match=key.pretrain_checkpoint):
+        warmstart(changed, key.env, key.level, key.source, key.method, key.alpha, key.seed)
