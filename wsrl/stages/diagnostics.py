@@ -323,7 +323,7 @@ def figure7(config: dict, env_id: str, source: str) -> None:
     import matplotlib.pyplot as plt
     import seaborn as sns
 
-    from wsrl.stages.plot import _save
+    from wsrl.stages.plot import STEPS, _save
 
     norms = _load(config, "action_grad_norm", env=env_id, source=source)
     norms = norms[norms["phase"] == CRITIC_ONLY]
@@ -339,6 +339,8 @@ def figure7(config: dict, env_id: str, source: str) -> None:
     phases = config["phases"]
     axes[1].axvline(phases["collection_steps"] + phases["critic_only_steps"], color="0.5", ls="--", lw=1)
     axes[1].set_title("WS-TD3 evaluation return (policy updates from the dashed line)", size=9)
+    for ax in axes:
+        ax.xaxis.set_major_formatter(STEPS)
     fig.suptitle(f"Action-gradient norm and degradation by expert level (Fig 7) — {env_id}, {source}; "
                  f"median and IQR over seeds", size=10)
     _save(fig, Path(FIG7.format(env=env_id, source=source)))

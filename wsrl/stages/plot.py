@@ -12,6 +12,7 @@ from pathlib import Path
 
 import matplotlib
 import matplotlib.lines
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -97,6 +98,9 @@ def _panels(runs: pd.DataFrame, td3: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([runs, *baseline], ignore_index=True)
 
 
+STEPS = matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k")  # environment steps, in thousands
+
+
 def _save(fig, path: Path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
@@ -116,6 +120,8 @@ def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: s
                         height=3.2, aspect=1.35, facet_kws={"sharey": False, "sharex": False})
     grid_.set_titles("{col_name}", size=8)
     grid_.set_axis_labels("environment steps", "evaluation return")
+    for ax in grid_.axes.flat:
+        ax.xaxis.set_major_formatter(STEPS)
     grid_.figure.suptitle(title + " — median and IQR over seeds", y=1.02, size=10)
     _save(grid_.figure, path)
 
