@@ -1,7 +1,7 @@
 # wsrl: warm-start off-policy RL study.
 #   snakemake -j2                                  the default study (config/config.yaml)
 #   snakemake -j2 --configfile config/smoke.yaml   the CI-sized smoke study
-#   snakemake -j2 results/envs/Hopper-v5/summary.parquet   one environment
+#   snakemake -j2 results/envs/HalfCheetah-v5/summary.parquet   one environment
 # The rules live in workflow/rules/, the code they call in wsrl/ (python -m wsrl <stage>).
 
 from pathlib import Path
