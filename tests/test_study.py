@@ -268,3 +268,15 @@ def test_a_fork_from_a_stale_pretraining_is_refused(smoke_study, smoke_config, m
     monkeypatch.chdir(smoke_study)
     with pytest.raises(CheckpointError, match=key.pretrain_checkpoint):
         warmstart(changed, key.env, key.level, key.source, key.method, key.alpha, key.seed)
+
+
+def test_same_config_and_seed_give_the_same_numbers(smoke_study, smoke_config, monkeypatch):
+    """Rerunning a warm-start run reproduces its curve exactly (wall times aside)."""
+    from wsrl.stages.warmstart import warmstart
+
+    key = next(k for k in grid.warmstart_runs(smoke_config) if k.method == "ccl_pqd")
+    before = pd.read_parquet(smoke_study / key.curve)
+    monkeypatch.chdir(smoke_study)
+    warmstart(smoke_config, key.env, key.level, key.source, key.method, key.alpha, key.seed)
+    after = pd.read_parquet(smoke_study / key.curve)
+    pd.testing.assert_frame_equal(before.drop(columns="wall_seconds"), after.drop(columns="wall_seconds"))
