@@ -127,7 +127,9 @@ def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: s
 
 
 def pareto(summary: pd.DataFrame, path: Path) -> None:
-    runs = summary[summary["method"] != "td3"]
+    """Fig 12. TD3 from scratch has no behavioural start to drop from: it is drawn as a line at
+    its max performance, for reference, and is not part of the front."""
+    runs, scratch = summary[summary["method"] != "td3"], summary[summary["method"] == "td3"]
     runs = runs.assign(panel=runs["env"] + " | expert " + runs["expert_level"] + " | " + runs["source"])
     panels = sorted(runs["panel"].unique())
     cols = min(3, len(panels))
@@ -142,6 +144,9 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
         front = points[on_front].sort_values("max_drop")
         # The boundary of the region the front dominates: flat up to each point, then down.
         ax.step(front["max_drop"], front["max_performance"], where="pre", color="0.6", lw=1.2, zorder=1)
+        env = points["env"].iloc[0]
+        for value in scratch.loc[scratch["env"] == env, "max_performance"]:
+            ax.axhline(value, color="black", ls=":", lw=1, zorder=0)
         for method, group in points.groupby("method"):
             ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], marker=markers[method],
                        label=method, zorder=2, edgecolor="black", linewidth=0.4, s=40)
@@ -155,6 +160,8 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     handles = [matplotlib.lines.Line2D([], [], color="0.6", lw=1.2, label="Pareto front")]
+    if not scratch.empty:
+        handles.append(matplotlib.lines.Line2D([], [], color="black", ls=":", lw=1, label="td3 from scratch: max m"))
     handles += [matplotlib.lines.Line2D([], [], marker=markers[m], ls="", color=c, markeredgecolor="black",
                                         markeredgewidth=0.4, label=m) for m, c in palette.items()]
     labels = [h.get_label() for h in handles]
