@@ -32,7 +32,6 @@ def action_gradient_norm(q1, obs: torch.Tensor, action: torch.Tensor) -> torch.T
     return grad.norm(dim=-1).mean()
 
 COLLECTION, CRITIC_ONLY, POLICY = "collection", "critic_only", "policy"
-PHASES = (COLLECTION, CRITIC_ONLY, POLICY)
 
 # Env-reset streams of a run's training env: its start, and the fork into the policy phase.
 START_STREAM, FORK_STREAM = 0, 1
