@@ -2,6 +2,7 @@
 
     python benchmarks/td3_update.py                 # updates/s: reference vs project vs methods
     python benchmarks/td3_update.py --mode train    # env steps/s of a train-expert run segment
+    python benchmarks/td3_update.py --mode profile  # where the project's update spends its time
 
 Mode `update` times, in one process with 1 torch thread and interleaved repetitions,
   (a) `ReferenceTD3`: a plain eager TD3 update written here the way CleanRL's td3_continuous_action.py
@@ -269,6 +270,46 @@ def bench_updates(args) -> None:
               f"{med / bound:8.0%}")
 
 
+GEMM_OPS = ("aten::mm", "aten::bmm", "aten::addmm", "aten::baddbmm")
+
+
+def bench_profile(args) -> None:
+    """Split the project's TD3 update into matrix products and everything else (torch.profiler).
+
+    The GEMM time as the update runs it (bias adds included) bounds what removing all other
+    work (autograd, optimiser, elementwise ops, Python) could gain.
+    """
+    from torch.profiler import ProfilerActivity, profile
+
+    buffer = make_buffer()
+    step, reference = project_agent(None, buffer), ReferenceTD3(0, buffer).update
+    for _ in range(args.warmup):
+        step()
+        reference()
+    ref_rates = []
+    for _ in range(args.repeats):  # the reference's rate, unprofiled, interleaved with the project's
+        ref_rates.append(time_updates(reference, args.updates))
+        time_updates(step, args.updates)
+    ref = statistics.median(ref_rates)
+    with profile(activities=[ProfilerActivity.CPU]) as prof:
+        start = time.perf_counter()
+        for _ in range(args.updates):
+            step()
+        elapsed = time.perf_counter() - start
+    events = prof.key_averages()
+    total_us = sum(e.self_cpu_time_total for e in events)
+    gemm_us = sum(e.self_cpu_time_total for e in events if e.key in GEMM_OPS)
+    print(f"wsrl TD3 update, {args.updates} updates under the profiler: {args.updates / elapsed:.1f} updates/s")
+    print(f"{'op':<34s} {'ms/update':>10s} {'share':>7s}")
+    for event in sorted(events, key=lambda e: -e.self_cpu_time_total)[:12]:
+        print(f"{event.key:<34s} {event.self_cpu_time_total / 1e3 / args.updates:10.3f} "
+              f"{event.self_cpu_time_total / total_us:7.1%}")
+    gemm_only = args.updates / (gemm_us / 1e6)
+    print(f"matrix products: {gemm_us / 1e3 / args.updates:.3f} ms/update = {gemm_us / total_us:.1%} of the update; "
+          f"with every other op free: {gemm_only:.0f} updates/s = {gemm_only / ref:.2f}x the reference "
+          f"({ref:.1f} updates/s unprofiled)")
+
+
 def bench_train(args) -> None:
     """Env steps/s of a train-expert segment: the full loop (env, acting, buffer, updates, evaluation)."""
     from wsrl import config as study_config
@@ -297,14 +338,14 @@ def bench_train(args) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--mode", choices=["update", "train"], default="update")
+    parser.add_argument("--mode", choices=["update", "train", "profile"], default="update")
     parser.add_argument("--updates", type=int, default=300, help="updates per timed repetition")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=50)
     parser.add_argument("--steps", type=int, default=10000, help="train mode: env steps with updates")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    bench_updates(args) if args.mode == "update" else bench_train(args)
+    {"update": bench_updates, "train": bench_train, "profile": bench_profile}[args.mode](args)
 
 
 if __name__ == "__main__":
