@@ -12,44 +12,81 @@ from __future__ import annotations
 import numpy as np
 
 GAIN = 10.0  # position error (m) -> action; the env scales actions by 5 cm
+STEP_SECONDS = 0.04  # one env step: 20 MuJoCo substeps of 2 ms
+TOP_SPEED = 0.05 / STEP_SECONDS  # m/s of the gripper at action 1
+PUCK_DECELERATION = 1.0  # m/s², FetchSlide's puck on its table (measured from coasting puck tracks)
+STILL = 0.02  # m/s: below this the object counts as at rest
+HOLD = np.array([0.0, 0.0, 0.0, -1.0])  # stay put, gripper closed
 
 
 def _parts(obs: np.ndarray):
     return obs[0:3], obs[3:6], obs[9:11], obs[25:28]
 
 
-def _move(grip: np.ndarray, target: np.ndarray, gripper: float) -> np.ndarray:
-    return np.clip(np.append(GAIN * (target - grip), gripper), -1.0, 1.0)
+def _move(grip: np.ndarray, target: np.ndarray, gripper: float, speed: float = 1.0) -> np.ndarray:
+    """Proportional step toward `target`, its largest component capped at `speed`."""
+    delta = GAIN * (target - grip)
+    delta *= min(1.0, speed / (np.abs(delta).max() + 1e-8))
+    return np.clip(np.append(delta, gripper), -1.0, 1.0)
 
 
-def _pusher(obs: np.ndarray, behind: float, follow_through: float) -> np.ndarray:
-    """Approach the object from the side opposite the goal, then push it toward the goal.
+def _pusher(obs: np.ndarray, approach: float, clearance: float, above: float):
+    """The geometry every pusher shares, and its move to the start of a push.
 
-    While pushing, the gripper aims `follow_through` times the remaining distance past its
-    contact point (1 = stop with the object on the goal; more = strike it so it slides).
+    Returns (action to reach the push start, or None once pushing may begin), plus the
+    object's distance to the goal, the unit vector toward the goal, and the gripper's
+    offsets along and across that line. The approach never sweeps through the object:
+    lift straight up until clear of it, travel above it, descend `approach` behind it.
     """
     grip, obj, _, goal = _parts(obs)
     to_goal = goal[:2] - obj[:2]
-    distance = np.linalg.norm(to_goal)
+    distance = float(np.linalg.norm(to_goal))
     unit = to_goal / (distance + 1e-8)
-    start = np.append(obj[:2] - behind * unit, obj[2])
-    if np.linalg.norm(grip[:2] - start[:2]) > 0.02 and np.dot(grip[:2] - obj[:2], unit) > -behind * 0.5:
-        return _move(grip, start + [0, 0, 0.06], -1.0)  # go around: over the object, behind it
-    if np.linalg.norm(grip[:2] - start[:2]) > 0.02 and grip[2] > obj[2] + 0.02:
-        return _move(grip, start + [0, 0, 0.06], -1.0)
-    if grip[2] > obj[2] + 0.01 and np.linalg.norm(grip[:2] - start[:2]) <= 0.02:
-        return _move(grip, start, -1.0)  # descend behind the object
-    target = start + np.append(follow_through * distance * unit, 0.0)
-    return _move(grip, target, -1.0)
+    offset = grip[:2] - obj[:2]
+    along, across = offset @ unit, offset @ np.array([-unit[1], unit[0]])
+    in_position = grip[2] < obj[2] + 0.02 and along < -0.01 and abs(across) < 0.012
+    if in_position:
+        return None, distance, unit, along
+    start = np.append(obj[:2] - approach * unit, obj[2])
+    if np.linalg.norm(grip[:2] - start[:2]) > 0.01:
+        if grip[2] < obj[2] + above:
+            return _move(grip, np.append(grip[:2], obj[2] + clearance), -1.0), distance, unit, along
+        return _move(grip, np.append(start[:2], obj[2] + clearance), -1.0), distance, unit, along
+    return _move(grip, start, -1.0), distance, unit, along
 
 
 def push(obs: np.ndarray) -> np.ndarray:
-    return _pusher(obs, behind=0.06, follow_through=1.0)
+    """Get behind the block on its line to the goal, then push it there at half speed
+    (faster pushes let it slide past the goal)."""
+    grip, obj, _, goal = _parts(obs)
+    reposition, _, unit, along = _pusher(obs, approach=0.06, clearance=0.08, above=0.045)
+    if reposition is not None:
+        return reposition
+    return _move(grip, np.append(goal[:2] + along * unit, obj[2]), -1.0, speed=0.5)
 
 
 def slide(obs: np.ndarray) -> np.ndarray:
-    # The puck slides on a low-friction table: strike it harder along the goal direction.
-    return _pusher(obs, behind=0.08, follow_through=1.5)
+    """The goal lies out of reach on a low-friction table: push the puck slowly while its
+    course settles onto the goal line, then speed up to the launch speed v = sqrt(2 a d)
+    and let go once the puck would coast to the goal (v² / 2a ≥ d); if it stops short, again."""
+    grip, obj, _, goal = _parts(obs)
+    velocity = (obs[14:16] + obs[20:22]) / STEP_SECONDS  # object_velp is relative to the gripper, × dt
+    speed = float(np.linalg.norm(velocity))
+    distance = float(np.linalg.norm(goal[:2] - obj[:2]))
+    if speed < STILL and distance < 0.04:
+        return HOLD  # on the goal (success within 5 cm): leave it there
+    if speed > STILL and speed**2 / (2 * PUCK_DECELERATION) >= distance:
+        unit = (goal[:2] - obj[:2]) / (distance + 1e-8)
+        if velocity @ unit > 0.9 * speed:
+            return HOLD  # it coasts to the goal: let go
+    reposition, distance, unit, along = _pusher(obs, approach=0.05, clearance=0.06, above=0.035)
+    if reposition is None:
+        on_course = speed > 0.15 and velocity @ unit > 0.98 * speed
+        launch = min(1.0, 1.2 * np.sqrt(2 * PUCK_DECELERATION * distance) / TOP_SPEED)
+        return _move(grip, np.append(goal[:2] + along * unit, obj[2]), -1.0, speed=launch if on_course else 0.2)
+    if speed > STILL:
+        return HOLD  # wait for it to stop before lining up again
+    return reposition
 
 
 def pick_and_place(obs: np.ndarray) -> np.ndarray:
