@@ -23,7 +23,7 @@ def success_rate(env_id: str, episodes: int, first_seed: int = 1000) -> float:
     return float(np.mean(successes))
 
 
-# Measured on 200 episodes (seeds 1000-1099 and 5000-5099 or 7000-7099): Push 1.00,
+# Measured on 200 episodes (seeds 1000-1099 and 5000-5099): Push 1.00,
 # PickAndPlace 1.00, Slide 0.33-0.38 (the puck is launched to coast to a goal out of reach).
 @pytest.mark.parametrize("env_id, at_least", [("FetchPush-v4", 0.9), ("FetchPickAndPlace-v4", 0.9),
                                               ("FetchSlide-v4", 0.2)])
