@@ -35,7 +35,7 @@ def _pusher(obs: np.ndarray, approach: float, clearance: float, above: float):
 
     Returns (action to reach the push start, or None once pushing may begin), plus the
     object's distance to the goal, the unit vector toward the goal, and the gripper's
-    offsets along and across that line. The approach never sweeps through the object:
+    offset along that line (negative: behind the object). The approach never sweeps through the object:
     lift straight up until clear of it, travel above it, descend `approach` behind it.
     """
     grip, obj, _, goal = _parts(obs)
@@ -67,8 +67,9 @@ def push(obs: np.ndarray) -> np.ndarray:
 
 def slide(obs: np.ndarray) -> np.ndarray:
     """The goal lies out of reach on a low-friction table: push the puck slowly while its
-    course settles onto the goal line, then speed up to the launch speed v = sqrt(2 a d)
-    and let go once the puck would coast to the goal (v² / 2a ≥ d); if it stops short, again."""
+    course settles onto the goal line, then speed up toward the launch speed (1.2 √(2ad), the
+    factor tuned on success) and let go once the puck would coast to the goal (v² / 2a ≥ d);
+    if it stops short, line up and push again."""
     grip, obj, _, goal = _parts(obs)
     velocity = (obs[14:16] + obs[20:22]) / STEP_SECONDS  # object_velp is relative to the gripper, × dt
     speed = float(np.linalg.norm(velocity))
