@@ -13,7 +13,7 @@ from pathlib import Path
 
 DEFAULT_CONFIG = "config/config.yaml"
 
-# stage -> (help, required arguments, "module:function" called as function(config, *arguments))
+# stage -> (help, arguments ("name?" is optional), "module:function" called as function(config, *arguments))
 STAGES = {
     "check-config": ("validate the config and print the size of its grid", (), "wsrl.__main__:check_config"),
     "train-expert": ("TD3 from scratch; snapshots at each expert level", ("env", "seed"),
@@ -24,7 +24,8 @@ STAGES = {
                  "wsrl.stages.warmstart:pretrain"),
     "warmstart": ("the policy phase of one warm-start run", ("env", "level", "source", "method", "alpha", "seed"),
                   "wsrl.stages.warmstart:warmstart"),
-    "aggregate": ("all runs -> results/curves.parquet, results/summary.parquet", (), "wsrl.stages.aggregate:run"),
+    "aggregate": ("all runs -> results/curves.parquet, results/summary.parquet (--env: results/envs/<env>/)",
+                  ("env?",), "wsrl.stages.aggregate:run"),
     "plot": ("figures and Table I", (), "wsrl.stages.plot:run"),
     "diagnose": ("extrapolation-error diagnostics of one run (Figs 4-7, 9)", ("env", "level", "source", "seed"),
                  "wsrl.stages.diagnostics:diagnose"),
@@ -73,9 +74,8 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--config", nargs="+", default=[DEFAULT_CONFIG], metavar="FILE",
                        help=f"config file(s), merged in order (default {DEFAULT_CONFIG})")
         for arg in arguments:
-            p.add_argument(f"--{arg}", required=True, type=int if arg == "seed" else str)
-        if name == "aggregate":
-            p.add_argument("--env", help="one environment only (writes results/envs/<env>/)")
+            arg_name = arg.rstrip("?")
+            p.add_argument(f"--{arg_name}", required=not arg.endswith("?"), type=int if arg_name == "seed" else str)
     return parser
 
 
@@ -87,9 +87,7 @@ def main(argv: list[str] | None = None) -> int:
 
     _, arguments, target = STAGES[args.stage]
     module, function = target.split(":")
-    values = [getattr(args, a) for a in arguments]
-    if args.stage == "aggregate":
-        values = [args.env]
+    values = [getattr(args, a.rstrip("?")) for a in arguments]
     try:
         config = config_module.load([Path(p) for p in args.config])
         check_arguments(config, args)

@@ -32,8 +32,8 @@ class PerturbedActor(nn.Module):
         with torch.no_grad():
             behaviour_action = self.behaviour(obs)
         action = behaviour_action + self.perturb(obs, behaviour_action)
-        low, high = self.behaviour.center - self.behaviour.scale, self.behaviour.center + self.behaviour.scale
-        return torch.maximum(torch.minimum(action, high), low)
+        center, scale = self.behaviour.center, self.behaviour.scale
+        return torch.clamp(action, center - scale, center + scale)
 
 
 class Perturbation(TD3):

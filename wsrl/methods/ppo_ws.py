@@ -125,7 +125,7 @@ def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: st
 
     At each of `checkpoint_steps` it calls save_checkpoint(step, policy state, value state).
     """
-    options = {k: v for k, v in config["methods"]["ppo_ws"].items()}
+    options = dict(config["methods"]["ppo_ws"])
     agent = PPOAgent(spec, list(config["td3"]["hidden_sizes"]), options, device, seed)
     agent.load_actor(actor_state)
     phases = Phases.warm_start(config["phases"])

@@ -26,6 +26,7 @@ import pandas as pd
 import torch
 
 from wsrl import grid
+from wsrl.config import env_sources
 from wsrl.envs import training_seed
 from wsrl.io import load_parquet, load_torch, save_parquet
 from wsrl.loop import CRITIC_ONLY
@@ -66,8 +67,6 @@ def table_path(table: str, **fields) -> str:
 
 def runs(config: dict) -> list[dict]:
     """(env, level, source, seed) combinations the diagnostics cover."""
-    from wsrl.config import env_sources
-
     d = config["diagnostics"]
     return [dict(env=env, level=level, source=source, seed=seed) for env in d["envs"]
             for level in grid.levels(config, env) for source in env_sources(config, env) for seed in d["seeds"]]

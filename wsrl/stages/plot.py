@@ -38,9 +38,9 @@ def _max_levels(config: dict) -> int:
     return max(len(grid.levels(config, env)) for env in config["envs"])
 
 
-def _curves(methods: list[str], **kwargs):
-    """A learning-curve figure comparing `methods` (hue: method and α)."""
-    return lambda curves, summary, title, path: learning_curves(curves, methods, "label", title, path, **kwargs)
+def _curves(methods: list[str], hue: str = "label", **kwargs):
+    """A learning-curve figure comparing `methods` (hue: method and α by default)."""
+    return lambda curves, summary, title, path: learning_curves(curves, methods, hue, title, path, **kwargs)
 
 
 # name -> (title, when the config has what it compares, how it is drawn from (curves, summary))
@@ -52,8 +52,7 @@ FIGURES = {
     "fig2_expert_levels": (
         "WS-TD3 from experts of different levels (Fig 2)",
         lambda c: "ws_td3" in _configured(c) and _max_levels(c) > 1,
-        lambda curves, summary, title, path: learning_curves(curves, ["ws_td3"], "expert_level", title, path,
-                                                             by_level=True)),
+        _curves(["ws_td3"], hue="expert_level", by_level=True)),
     "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)",
                            lambda c: {"ws_td3", "td3"} <= _configured(c), _curves(["ws_td3", "td3"])),
     "fig8_grad_clip": ("Gradient clipping thresholds against WS-TD3 (Fig 8)",
