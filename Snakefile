@@ -9,6 +9,7 @@ from pathlib import Path
 from snakemake.exceptions import WorkflowError
 
 from wsrl import config as study_config
+from wsrl import grid
 
 if not workflow.overwrite_configfiles:
     configfile: Path(workflow.basedir) / "config" / "config.yaml"
@@ -29,9 +30,4 @@ include: "workflow/rules/diagnostics.smk"
 rule all:
     default_target: True
     input:
-        grid.CURVES,
-        grid.SUMMARY,
-        plot_stage.figure_paths(STUDY),
-        plot_stage.table_paths(),
-        diagnostics_stage.figure_paths(STUDY),
-        [f"{diagnostics_stage.RESULTS_DIR}/{name}.parquet" for name in diagnostics_stage.TABLES],
+        grid.all_targets(STUDY),

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import copy
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -26,8 +25,6 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
-
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 OBS, ACT, HIDDEN, BATCH = 17, 6, 256, 256
 
@@ -60,12 +57,13 @@ class ActorNetwork(nn.Module):
 
 
 class ReferenceTD3:
-    """CleanRL's TD3 update, verbatim in structure (gamma, tau, noise, delay as protocol.md)."""
+    """CleanRL's TD3 update, verbatim in structure (gamma, tau, noise, delay as the protocol)."""
 
     def __init__(self, seed: int = 0, buffer: dict | None = None):
         torch.manual_seed(seed)
         self.actor, self.qf1, self.qf2 = ActorNetwork(), QNetwork(), QNetwork()
-        self.target_actor, self.qf1_target, self.qf2_target = (copy.deepcopy(m) for m in (self.actor, self.qf1, self.qf2))
+        self.target_actor, self.qf1_target, self.qf2_target = (
+            copy.deepcopy(m) for m in (self.actor, self.qf1, self.qf2))
         self.q_optimizer = torch.optim.Adam(list(self.qf1.parameters()) + list(self.qf2.parameters()), lr=3e-4)
         self.actor_optimizer = torch.optim.Adam(list(self.actor.parameters()), lr=3e-4)
         self.buffer = buffer
@@ -99,7 +97,8 @@ class ReferenceTD3:
             self.actor_optimizer.zero_grad()
             actor_loss.backward()
             self.actor_optimizer.step()
-            for net, target in ((self.actor, self.target_actor), (self.qf1, self.qf1_target), (self.qf2, self.qf2_target)):
+            pairs = ((self.actor, self.target_actor), (self.qf1, self.qf1_target), (self.qf2, self.qf2_target))
+            for net, target in pairs:
                 for param, target_param in zip(net.parameters(), target.parameters()):
                     target_param.data.copy_(0.005 * param.data + (1 - 0.005) * target_param.data)
 
@@ -125,11 +124,12 @@ def update_flops(obs=OBS, act=ACT, hidden=HIDDEN, batch=BATCH, delay=2) -> float
 def gemm_floor_step():
     """Only the matrix products of one TD3 update (same shapes, no autograd, no optimiser):
     what any fp32 implementation of these FLOPs pays at least, as MKL runs them here."""
-    B, O, A, H = BATCH, OBS, ACT, HIDDEN
+    B, O, A, H = BATCH, OBS, ACT, HIDDEN  # noqa: E741 (O is the observation width, as in the shapes below)
     g = torch.Generator().manual_seed(0)
     r = lambda *shape: torch.randn(*shape, generator=g)
     x_c, x_a, w_c0, w_c1, w_c2 = r(B, O + A), r(B, O), r(O + A, 2 * H), r(2, H, H), r(2, H, 1)
-    w_a0, w_a1, w_a2, h2, g2, gq, ha, ga = r(O, H), r(H, H), r(H, A), r(2, B, H), r(2, B, H), r(2, B, 1), r(B, H), r(B, A)
+    w_a0, w_a1, w_a2 = r(O, H), r(H, H), r(H, A)
+    h2, g2, gq, ha, ga = r(2, B, H), r(2, B, H), r(2, B, 1), r(B, H), r(B, A)
     state = {"n": 0}
 
     def critic_forward():
@@ -312,21 +312,16 @@ def bench_profile(args) -> None:
 
 def bench_train(args) -> None:
     """Env steps/s of a train-expert segment: the full loop (env, acting, buffer, updates, evaluation)."""
-    from wsrl import config as study_config
-    from wsrl.buffer import ReplayBuffer
-    from wsrl.evaluation import Evaluator
-    from wsrl.loop import START_STREAM, OffPolicyRun, Phases
-    from wsrl.stages.common import build_agent, make_training_env, setup_torch
+    from wsrl.loop import START_STREAM, Phases
+    from wsrl.stages.common import build_agent, make_training_env, new_off_policy_run, setup_torch
 
-    config = study_config.load([Path(__file__).resolve().parent.parent / "config" / "config.yaml"])
+    config = default_config()
     device = setup_torch(config)
     env, spec = make_training_env(config, "HalfCheetah-v5")
     agent = build_agent(None, None, spec, config, device, 0)
-    buffer = ReplayBuffer(spec.obs_dim, spec.act_dim, config["td3"]["buffer_size"], device)
     random_steps = 2000
     phases = Phases.from_scratch(random_steps, random_steps + args.steps)
-    evaluator = Evaluator("HalfCheetah-v5", 0, config["evaluation"]["episodes"])
-    run = OffPolicyRun(agent, env, buffer, phases, evaluator, 0, config["evaluation"]["every_steps"], label="bench")
+    run = new_off_policy_run(config, "HalfCheetah-v5", 0, agent, env, phases, label="bench")
     run.reset_env(START_STREAM)
     run.advance(random_steps)
     start = time.perf_counter()

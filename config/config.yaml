@@ -6,7 +6,7 @@ torch_threads: 1     # per job; parallelism comes from Snakemake jobs (-j)
 seeds: [0, 1, 2]
 sources: [bc]        # behavioural policy: bc (cloned actor) and/or expert (the expert's actor)
 
-phases:              # warm-start runs (protocol.md)
+phases:              # warm-start runs (README "The protocol")
   collection_steps: 25000    # behavioural actor + exploration noise, no updates
   critic_only_steps: 25000   # critic updates, actor frozen
   total_steps: 125000        # policy updates from 50K on
@@ -15,7 +15,7 @@ evaluation:
   every_steps: 5000
   episodes: 10
 
-td3:                 # Fujimoto et al. 2018, protocol.md
+td3:                 # Fujimoto et al. 2018, README "The protocol"
   hidden_sizes: [256, 256]
   batch_size: 256
   actor_lr: 3.0e-4

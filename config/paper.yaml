@@ -1,4 +1,4 @@
-# The paper's full grid (protocol.md): HalfCheetah 4K and 10K, Hopper, Humanoid, Ant and the
+# The paper's full grid (README "The protocol"): HalfCheetah 4K and 10K, Hopper, Humanoid, Ant and the
 # Fetch tasks; 1M-step runs; 5 seeds; the authors' α grids. Days of compute on a workstation.
 device: cpu
 torch_threads: 1

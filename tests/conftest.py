@@ -7,24 +7,12 @@ without rebuilding (the fixture then only checks that Snakemake has nothing left
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
+from helpers import SMOKE_CONFIG, snakemake
 from wsrl import config as study_config
-
-REPO = Path(__file__).resolve().parent.parent
-SMOKE_CONFIG = REPO / "config" / "smoke.yaml"
-
-
-def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
-    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir), *args]
-    result = subprocess.run(command, capture_output=True, text=True)
-    if check and result.returncode != 0:
-        raise AssertionError(f"{' '.join(command)} failed:\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
-    return result
 
 
 @pytest.fixture(scope="session")

@@ -1,6 +1,10 @@
-"""Tiny agents and batches for unit tests of the update math."""
+"""Shared test helpers: Snakemake in a work dir, tiny agents and batches for the update math."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -8,6 +12,18 @@ import torch
 from wsrl.buffer import Batch
 from wsrl.envs import EnvSpec
 from wsrl.td3 import TD3Config
+
+REPO = Path(__file__).resolve().parent.parent
+SMOKE_CONFIG = REPO / "config" / "smoke.yaml"
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess:
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(workdir), *args]
+    result = subprocess.run(command, capture_output=True, text=True)
+    if check and result.returncode != 0:
+        raise AssertionError(f"{' '.join(command)} failed:\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
+    return result
+
 
 OBS, ACT = 5, 3
 SPEC = EnvSpec("Test-v0", OBS, ACT, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), 100)

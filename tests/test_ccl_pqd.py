@@ -1,4 +1,4 @@
-"""PQD identities and the CCL confidence schedule (paper eqs. 8, 10-12; protocol.md)."""
+"""PQD identities and the CCL confidence schedule (paper eqs. 8, 10-12; README "The protocol")."""
 
 from __future__ import annotations
 

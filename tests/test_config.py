@@ -7,7 +7,7 @@ import copy
 import pytest
 import yaml
 
-from conftest import REPO, snakemake
+from helpers import REPO, snakemake
 from wsrl import config as study_config
 from wsrl import grid
 
@@ -42,7 +42,8 @@ def _error(config: dict) -> str:
         (lambda c: c["methods"]["ccl_pqd"].update(alphas=["x"]), "config.methods.ccl_pqd.alphas[0]"),
         (lambda c: c["methods"]["ccl_pqd"].pop("measure_every"), "config.methods.ccl_pqd.measure_every"),
         (lambda c: c["envs"].update({"CartPole-v1": {"expert": {"kind": "scripted"}}}), "config.envs"),
-        (lambda c: c["envs"]["HalfCheetah-v5"]["expert"].update(levels="high"), "config.envs.HalfCheetah-v5.expert.levels"),
+        (lambda c: c["envs"]["HalfCheetah-v5"]["expert"].update(levels="high"),
+         "config.envs.HalfCheetah-v5.expert.levels"),
         (lambda c: c["envs"]["FetchPush-v4"].update(methods=["ws_td3_q"]), "config.envs.FetchPush-v4.methods"),
         (lambda c: c["envs"]["FetchPush-v4"].update(sources=["expert"]), "config.envs.FetchPush-v4.sources"),
         (lambda c: c["phases"].update(total_steps=10), "config.phases.total_steps"),

@@ -9,7 +9,8 @@ import torch
 from PIL import Image
 
 from wsrl import grid
-from wsrl.stages import diagnostics as diag
+from wsrl.stages import diagnose as diag
+from wsrl.tables import CRITICS, DIAGNOSTICS, FROZEN_SETS
 
 
 def test_percentile_and_pca_on_hand_built_values():
@@ -34,47 +35,48 @@ def test_noisy_q_uses_unit_uniform_noise():
 @pytest.mark.study
 def test_diagnostic_tables(smoke_study, smoke_config):
     d = smoke_config["diagnostics"]
-    combos = diag.runs(smoke_config)
+    combos = grid.diagnosed_runs(smoke_config)
     assert combos
-    for name, schema in diag.TABLES.items():
-        table = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/{name}.parquet")
+    for name, schema in DIAGNOSTICS.items():
+        table = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table=name))
         assert {c: str(t) for c, t in table.dtypes.items()} == schema, name
         found = set(map(tuple, table[["env", "expert_level", "source", "seed"]].drop_duplicates().to_numpy().tolist()))
-        assert found == {(r["env"], r["level"], r["source"], r["seed"]) for r in combos}, name
+        assert found == {(r.env, r.level, r.source, r.seed) for r in combos}, name
         if name == "action_grad_norm":  # no probe at step 0: the buffer is still empty
             assert table.loc[table["step"] == 0, "q_action_grad_norm"].isna().all()
             table = table[table["step"] > 0]
         floats = table.select_dtypes("float64")
         assert np.isfinite(floats.to_numpy()).all(), name
 
-    pct = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_percentiles.parquet")
+    pct = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="q_percentiles"))
     assert pct["percentile"].between(0, 100).all()
-    assert set(pct["critic"]) == set(diag.CRITICS)
+    assert set(pct["critic"]) == set(CRITICS)
     per_run = pct.groupby(["env", "expert_level", "source", "seed", "critic"]).size()
     assert (per_run == d["percentile_states"]).all()
 
-    hist = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_histograms.parquet")
+    hist = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="q_histograms"))
     counts = hist.groupby(["env", "expert_level", "source", "seed", "critic", "state"])["count"].sum()
     assert (counts == d["noise_samples"]).all(), "histogram counts match the noise samples"
-    assert (hist.groupby(["env", "expert_level", "source", "seed", "critic", "state"]).size() == d["histogram_bins"]).all()
+    per_state = hist.groupby(["env", "expert_level", "source", "seed", "critic", "state"]).size()
+    assert (per_state == d["histogram_bins"]).all()
     assert hist["percentile"].between(0, 100).all()
 
-    frozen = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/frozen_q.parquet")
-    frozen_hist = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/frozen_q_histograms.parquet")
+    frozen = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="frozen_q"))
+    frozen_hist = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="frozen_q_histograms"))
     keys = ["env", "expert_level", "source", "seed", "set"]
-    assert set(frozen["set"]) == set(diag.FROZEN_SETS)
+    assert set(frozen["set"]) == set(FROZEN_SETS)
     pd.testing.assert_series_equal(frozen.groupby(keys).size().rename("n"),
                                    frozen_hist.groupby(keys)["count"].sum().rename("n"), check_dtype=False)
 
-    pca = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_pca.parquet")
+    pca = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="q_pca"))
     per_critic = pca.groupby(["env", "expert_level", "source", "seed", "critic"])
     assert (per_critic["is_behaviour"].sum() == 1).all() and (per_critic.size() == d["noise_samples"] + 1).all()
 
-    episode = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/q_episode.parquet")
+    episode = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="q_episode"))
     steps = smoke_config["envs"]["HalfCheetah-v5"].get("max_episode_steps", 1000)
     assert (episode.groupby(["env", "expert_level", "source", "seed", "critic"]).size() == steps).all()
 
-    norms = pd.read_parquet(smoke_study / f"{diag.RESULTS_DIR}/action_grad_norm.parquet")
+    norms = pd.read_parquet(smoke_study / grid.DIAGNOSTICS_TABLE.format(table="action_grad_norm"))
     critic_only = norms[norms["phase"] == "critic_only"]
     assert len(critic_only) > 0 and (critic_only["q_action_grad_norm"] > 0).all()
 
@@ -85,18 +87,18 @@ def test_q_nl_is_the_shared_pretraining_critic(smoke_study, smoke_config):
     from wsrl.envs import env_spec, make_env
     from wsrl.nets import Actor, TwinCritic
 
-    run = next(r for r in diag.runs(smoke_config) if r["source"] == "bc")
+    run = next(r for r in grid.diagnosed_runs(smoke_config) if r.source == "bc")
     hidden = smoke_config["td3"]["hidden_sizes"]
-    env = make_env(run["env"], smoke_config["envs"][run["env"]].get("max_episode_steps"))
+    env = make_env(run.env, grid.max_episode_steps(smoke_config, run.env))
     spec = env_spec(env)
-    ckpt = torch.load(smoke_study / grid.PRETRAIN_CHECKPOINT.format(**run, pretrain="actor"), weights_only=False)
+    ckpt = torch.load(smoke_study / run.pretrain_checkpoint, weights_only=False)
     critic = TwinCritic(spec.obs_dim, spec.act_dim, hidden)
     critic.load_state_dict(ckpt["run"]["agent"]["critic"])
     actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high)
-    bc = torch.load(smoke_study / grid.BC_ACTOR.format(env=run["env"], level=run["level"]), weights_only=False)
+    bc = torch.load(smoke_study / grid.BC_ACTOR.format(env=run.env, level=run.level), weights_only=False)
     actor.load_state_dict(bc["actor"])
-    states, actions, _ = diag.behavioural_episode(env, actor, run["seed"])
-    table = pd.read_parquet(smoke_study / diag.table_path("q_episode", **run))
+    states, actions, _ = diag.behavioural_episode(env, actor, run.seed)
+    table = pd.read_parquet(smoke_study / run.table("q_episode"))
     q_nl = table[table["critic"] == "Q_NL"].sort_values("t")["q_behaviour"].to_numpy()
     with torch.no_grad():
         np.testing.assert_allclose(q_nl, critic.q1(states, actions).numpy(), rtol=1e-5, atol=1e-5)
@@ -106,14 +108,15 @@ def test_q_nl_is_the_shared_pretraining_critic(smoke_study, smoke_config):
 def test_warm_start_runs_save_analysis_checkpoints(smoke_study, smoke_config):
     for key in grid.warmstart_runs(smoke_config):
         for step in smoke_config["diagnostics"]["checkpoint_steps"]:
-            ckpt = torch.load(smoke_study / grid.RUN_CHECKPOINT.format(**key.fields, step=step), weights_only=False)
+            ckpt = torch.load(smoke_study / key.checkpoint(step), weights_only=False)
             assert ckpt["step"] == step and ckpt["actor"] and ckpt["critic"]
 
 
 @pytest.mark.study
 def test_diagnostic_figures_are_decodable(smoke_study, smoke_config):
-    paths = diag.figure_paths(smoke_config)
-    assert len(paths) == 4 * len({(r["env"], r["level"], r["source"]) for r in diag.runs(smoke_config)}) + 1
+    paths = grid.diagnostic_figure_paths(smoke_config)
+    combos = {(r.env, r.level, r.source) for r in grid.diagnosed_runs(smoke_config)}
+    assert len(paths) == len(grid.LEVEL_FIGURES) * len(combos) + 1
     for path in paths:
         with Image.open(smoke_study / path) as image:
             assert image.format == "PNG"

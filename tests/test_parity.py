@@ -2,19 +2,13 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-
-from td3_update import ACT, HIDDEN, OBS, ReferenceTD3  # noqa: E402
-
-from wsrl.buffer import Batch  # noqa: E402
-from wsrl.envs import EnvSpec  # noqa: E402
-from wsrl.td3 import TD3, TD3Config  # noqa: E402
+from benchmarks.td3_update import ACT, HIDDEN, OBS, ReferenceTD3
+from wsrl.buffer import Batch
+from wsrl.envs import EnvSpec
+from wsrl.td3 import TD3, TD3Config
 
 SPEC = EnvSpec("HalfCheetah-v5", OBS, ACT, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), 1000)
 

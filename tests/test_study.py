@@ -10,10 +10,10 @@ import pytest
 import torch
 from PIL import Image
 
-from conftest import SMOKE_CONFIG, snakemake
+from helpers import SMOKE_CONFIG, snakemake
 
 from wsrl import grid, methods
-from wsrl.config import env_methods
+from wsrl.grid import env_methods
 from wsrl.stages import plot as plot_stage
 
 pytestmark = pytest.mark.study
@@ -204,7 +204,8 @@ def test_summary_table(smoke_study, smoke_config):
     values = summary.select_dtypes("float64").drop(columns="alpha")
     assert np.isfinite(values.to_numpy()).all()
     assert (summary["max_drop"] <= 0).all()
-    assert (summary["min_return"] <= summary["avg_return"]).all() and (summary["avg_return"] <= summary["max_return"]).all()
+    assert (summary["min_return"] <= summary["avg_return"]).all()
+    assert (summary["avg_return"] <= summary["max_return"]).all()
     np.testing.assert_allclose(summary["max_drop"], summary["min_return"] - summary["initial_return"])
     for q in ("95", "99", "99.9"):
         assert (summary[f"cvar_{q}"] <= summary[f"var_{q}"] + 1e-9).all()
@@ -219,8 +220,9 @@ def test_summary_table(smoke_study, smoke_config):
 def test_one_env_summary_target(smoke_study, smoke_config):
     env = next(iter(smoke_config["envs"]))
     # Targets go before --configfile, which takes every following argument as a file.
-    snakemake(smoke_study, f"results/envs/{env}/summary.parquet", "-j1", "--configfile", str(SMOKE_CONFIG))
-    summary = pd.read_parquet(smoke_study / f"results/envs/{env}/summary.parquet")
+    target = grid.ENV_SUMMARY.format(env=env)
+    snakemake(smoke_study, target, "-j1", "--configfile", str(SMOKE_CONFIG))
+    summary = pd.read_parquet(smoke_study / target)
     assert set(summary["env"]) == {env}
     full = pd.read_parquet(smoke_study / grid.SUMMARY)
     pd.testing.assert_frame_equal(summary.reset_index(drop=True), full[full["env"] == env].reset_index(drop=True))
@@ -228,8 +230,9 @@ def test_one_env_summary_target(smoke_study, smoke_config):
 
 # --- stage 6: plot --------------------------------------------------------------------------------------
 def test_figures_are_decodable_pngs(smoke_study, smoke_config):
-    paths = plot_stage.figure_paths(smoke_config)
-    assert {p.split("/")[-1] for p in paths} == {f"{name}.png" for name in plot_stage.FIGURES}
+    paths = grid.figure_paths(smoke_config)
+    assert set(plot_stage.FIGURES) == set(grid.FIGURES), "every figure the grid plans has a drawing"
+    assert {p.split("/")[-1] for p in paths} == {f"{name}.png" for name in grid.FIGURES}
     for path in paths:
         with Image.open(smoke_study / path) as image:
             assert image.format == "PNG"
@@ -239,15 +242,15 @@ def test_figures_are_decodable_pngs(smoke_study, smoke_config):
 
 def test_table_one_has_a_row_per_method_and_alpha(smoke_study, smoke_config):
     summary = pd.read_parquet(smoke_study / grid.SUMMARY)
-    csv = pd.read_csv(smoke_study / "results/tables/table1.csv")
+    csv = pd.read_csv(smoke_study / grid.TABLE_ONE.format(fmt="csv"))
     assert len(csv) == len(summary)
     configured = {(m, a) for env in smoke_config["envs"] for m in env_methods(smoke_config, env)
                   for a in grid.alpha_tags(smoke_config, m)}
     found = {(m, grid.NO_ALPHA if pd.isna(a) else f"{a:g}") for m, a in zip(csv["Method"], csv["α"])}
     assert found == configured
-    markdown = (smoke_study / "results/tables/table1.md").read_text().strip().splitlines()
+    markdown = (smoke_study / grid.TABLE_ONE.format(fmt="md")).read_text().strip().splitlines()
     assert len(markdown) == len(csv) + 2
-    latex = (smoke_study / "results/tables/table1.tex").read_text()
+    latex = (smoke_study / grid.TABLE_ONE.format(fmt="tex")).read_text()
     assert latex.count(r"\\") == len(csv) + 1 and r"\begin{tabular}" in latex
 
 

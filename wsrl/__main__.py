@@ -1,17 +1,20 @@
 """Command line: `python -m wsrl <stage> [options]`, one subcommand per Snakemake rule.
 
 Every stage reads the study config (`--config`, several files merge like Snakemake's
---configfile), validates it, and writes its outputs atomically under data/ or results/.
+--configfile; default: $WSRL_CONFIG, which the Snakemake rules set to the config they
+resolved, else config/config.yaml), validates it, and writes its outputs atomically under
+data/ or results/.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from pathlib import Path
 
-DEFAULT_CONFIG = "config/config.yaml"
+DEFAULT_CONFIG = os.environ.get("WSRL_CONFIG", "config/config.yaml")
 
 # stage -> (help, arguments ("name?" is optional), "module:function" called as function(config, *arguments))
 STAGES = {
@@ -28,11 +31,11 @@ STAGES = {
                   ("env?",), "wsrl.stages.aggregate:run"),
     "plot": ("figures and Table I", (), "wsrl.stages.plot:run"),
     "diagnose": ("extrapolation-error diagnostics of one run (Figs 4-7, 9)", ("env", "level", "source", "seed"),
-                 "wsrl.stages.diagnostics:diagnose"),
-    "diagnostics-tables": ("all diagnostics -> results/diagnostics/*.parquet", (), "wsrl.stages.diagnostics:collect"),
+                 "wsrl.stages.diagnose:run"),
+    "diagnostics-tables": ("all diagnostics -> results/diagnostics/*.parquet", (), "wsrl.stages.diagnose:collect"),
     "diagnostic-figures": ("Figs 4, 5, 6, 9 for one env, level and source", ("env", "level", "source"),
-                           "wsrl.stages.diagnostics:figures"),
-    "diagnostic-fig7": ("Fig 7 for one env and source", ("env", "source"), "wsrl.stages.diagnostics:figure7"),
+                           "wsrl.stages.diagnostic_figures:figures"),
+    "diagnostic-fig7": ("Fig 7 for one env and source", ("env", "source"), "wsrl.stages.diagnostic_figures:figure7"),
 }
 
 
@@ -47,22 +50,23 @@ def check_config(config: dict) -> None:
 def check_arguments(config: dict, args: argparse.Namespace) -> None:
     """Stage arguments must name what the config defines (env, expert level, source, method)."""
     from wsrl import grid
-    from wsrl.config import ConfigError, env_methods, env_sources
+    from wsrl.config import ConfigError
 
     env = getattr(args, "env", None)
     if env is None:
         return
     if env not in config["envs"]:
         raise ConfigError(f"--env {env}: not in config.envs ({', '.join(config['envs'])})")
-    checks = (("level", grid.levels(config, env)), ("source", env_sources(config, env)),
-              ("method", env_methods(config, env)))
+    checks = (("level", grid.levels(config, env)), ("source", grid.env_sources(config, env)),
+              ("method", grid.env_methods(config, env)))
     for name, allowed in checks:
         value = getattr(args, name, None)
         if value is not None and value not in allowed:
             raise ConfigError(f"--{name} {value}: {env} is configured with {', '.join(map(str, allowed))}")
     alpha = getattr(args, "alpha", None)
     if alpha is not None and alpha not in grid.alpha_tags(config, args.method):
-        raise ConfigError(f"--alpha {alpha}: {args.method} is configured with {', '.join(grid.alpha_tags(config, args.method))}")
+        tags = ", ".join(grid.alpha_tags(config, args.method))
+        raise ConfigError(f"--alpha {alpha}: {args.method} is configured with {tags}")
 
 
 def _parser() -> argparse.ArgumentParser:

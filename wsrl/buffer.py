@@ -36,7 +36,8 @@ class ReplayBuffer:
     def add(self, obs, action, reward: float, next_obs, terminated: bool) -> None:
         s_obs, s_act, s_rew, s_next, s_nd = self._slices
         row = self._row
-        row[s_obs], row[s_act], row[s_rew], row[s_next], row[s_nd] = obs, action, reward, next_obs, 0.0 if terminated else 1.0
+        row[s_obs], row[s_act], row[s_rew], row[s_next] = obs, action, reward, next_obs
+        row[s_nd] = 0.0 if terminated else 1.0
         self.storage[self.position] = torch.from_numpy(row)
         self.position = (self.position + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
@@ -61,7 +62,8 @@ class ReplayBuffer:
     def load_rows(self, rows: torch.Tensor, source: str = "buffer") -> None:
         """Append saved transitions (keeping the most recent if they exceed the capacity)."""
         if rows.dim() != 2 or rows.shape[1] != self.row_dim:
-            raise ValueError(f"{source}: rows of width {tuple(rows.shape)} do not fit obs {self.obs_dim}, action {self.act_dim}")
+            raise ValueError(f"{source}: rows of shape {tuple(rows.shape)} do not fit obs {self.obs_dim}, "
+                             f"action {self.act_dim}")
         rows = rows[-self.capacity :].to(self.device)
         for start in range(0, rows.shape[0], 65536):
             chunk = rows[start : start + 65536]

@@ -1,7 +1,7 @@
 """Study configuration: loading, schema validation with errors that name the key, merging.
 
-The schema lives in workflow/schemas/config.schema.yaml; each method module adds the
-schema of its own options. Validation runs when the Snakefile is parsed (before any job
+The schema ships inside the package (wsrl/config.schema.yaml); each method module adds
+the schema of its own options. Validation runs when the Snakefile is parsed (before any job
 starts) and again in every CLI stage, so a hand-run stage gets the same errors.
 """
 
@@ -11,13 +11,12 @@ import copy
 import hashlib
 import json
 from pathlib import Path
-from typing import Any
+from importlib import resources
 
 import jsonschema
 import yaml
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SCHEMA_PATH = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+from wsrl.grid import env_methods, env_sources
 
 
 class ConfigError(ValueError):
@@ -55,7 +54,7 @@ def schema() -> dict:
     """The study schema, with each registered method's options filled in."""
     from wsrl import methods
 
-    base = yaml.safe_load(SCHEMA_PATH.read_text())
+    base = yaml.safe_load(resources.files("wsrl").joinpath("config.schema.yaml").read_text())
     method_props = {}
     for name, method in methods.registry().items():
         props = dict(method.options)
@@ -114,7 +113,8 @@ def _describe(error: jsonschema.ValidationError) -> str:
 def validate(config: dict) -> dict:
     """Raise ConfigError naming the first bad key; return the config unchanged when valid."""
     validator = jsonschema.Draft7Validator(schema())
-    errors = sorted(validator.iter_errors(config), key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
+    errors = sorted(validator.iter_errors(config),
+                    key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if errors:
         messages = [_describe(e) for e in errors]
         raise ConfigError("invalid config:\n  " + "\n  ".join(messages))
@@ -187,14 +187,6 @@ def _check_semantics(config: dict) -> None:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
 
 
-def env_methods(config: dict, env: str) -> list[str]:
-    return list(config["envs"][env].get("methods", config["methods"]))
-
-
-def env_sources(config: dict, env: str) -> list[str]:
-    return list(config["envs"][env].get("sources", config["sources"]))
-
-
 def load(paths: list[str | Path]) -> dict:
     return validate(load_files(paths))
 
@@ -211,19 +203,3 @@ def dump_resolved(config: dict, directory: str | Path) -> Path:
     if not path.exists():
         save_yaml(config, path)
     return path
-
-
-def expert_level_tags(config: dict, env: str) -> list[str]:
-    expert = config["envs"][env]["expert"]
-    if expert["kind"] == "scripted":
-        return ["scripted"]
-    return [format_number(level) for level in expert["levels"]]
-
-
-def format_number(value: float) -> str:
-    """Compact, reversible tag for a level or α in paths: 4000 -> '4000', 1e-4 -> '0.0001'."""
-    return f"{value:g}"
-
-
-def env_setting(config: dict, env: str, key: str, default_section: str, default_key: str) -> Any:
-    return config["envs"][env].get(key, config[default_section][default_key])

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
+from wsrl import grid
 from wsrl.envs import eval_seeds, make_env
 
 
@@ -24,6 +26,11 @@ class Evaluator:
     def __init__(self, env_id: str, run_seed: int, episodes: int, max_episode_steps: int | None = None):
         self.envs = [make_env(env_id, max_episode_steps) for _ in range(episodes)]
         self.seeds = eval_seeds(run_seed, episodes)
+
+    @classmethod
+    def for_run(cls, config: dict, env_id: str, run_seed: int) -> Evaluator:
+        """The evaluator of a run of the study: config.evaluation episodes, the env's time limit."""
+        return cls(env_id, run_seed, config["evaluation"]["episodes"], grid.max_episode_steps(config, env_id))
 
     def __call__(self, act_batch: Callable[[np.ndarray], np.ndarray]) -> EvalResult:
         n = len(self.envs)
@@ -52,3 +59,21 @@ class Evaluator:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def evaluation_row(step: int, phase: str, result: EvalResult, logged: dict[str, float], wall_seconds: float,
+                   alpha_effective: float = math.nan, q_action_grad_norm: float = math.nan) -> dict:
+    """One row of a learning curve (wsrl.tables.EVALUATION): the evaluation and what was logged since the last."""
+    return {
+        "step": step,
+        "phase": phase,
+        "return_mean": result.return_mean,
+        "return_std": result.return_std,
+        "success_rate": result.success_rate,
+        "alpha_effective": alpha_effective,
+        "confidence_p": logged.get("confidence_p", math.nan),
+        "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
+        "critic_loss": logged.get("critic_loss", math.nan),
+        "q_action_grad_norm": q_action_grad_norm,
+        "wall_seconds": wall_seconds,
+    }

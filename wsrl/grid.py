@@ -1,33 +1,63 @@
 """The study grid (from config alone) and the path of every artifact.
 
-Patterns are Snakemake output patterns and `str.format` templates at once, so the DAG,
-the CLI and the tests agree on where each file lives.
+This is the one home of grid questions (which envs, levels, sources, methods, α and seeds
+a config runs) and of artifact paths and target lists. Patterns are Snakemake output
+patterns and `str.format` templates at once, so the DAG, the CLI and the tests agree on
+where each file lives. All paths are relative to the working directory.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-from wsrl import methods
-from wsrl.config import env_methods, env_sources, expert_level_tags, format_number
+from wsrl import methods, tables
 
 NO_ALPHA = "none"
 NO_LEVEL = "none"  # TD3 from scratch has no expert level
+NO_SOURCE = "none"  # ... and no behavioural source
+SCRIPTED = "scripted"  # the level tag of a scripted expert
+REFERENCE_METHOD = "ws_td3"  # the plain warm start: Q_NL of the diagnostics, the baseline of comparisons
 
-# --- artifact paths (relative to the working directory) ------------------------------------------
+# --- artifact paths ---------------------------------------------------------------------------------
+def _files(directory: str, *names: str) -> tuple[str, ...]:
+    return tuple(f"{directory}/{name}" for name in names)
+
+
 TD3_DIR = "data/td3/{env}/seed{seed}"
-TD3_CURVE = TD3_DIR + "/curve.parquet"
-TD3_SNAPSHOTS = TD3_DIR + "/snapshots"
-DEMOS = "data/demos/{env}/{level}/demos.npz"
-BC_ACTOR = "data/bc/{env}/{level}/actor.pt"
-BC_REPORT = "data/bc/{env}/{level}/bc.json"
+TD3_CURVE, TD3_SNAPSHOTS = _files(TD3_DIR, "curve.parquet", "snapshots")
+DEMOS_DIR = "data/demos/{env}/{level}"
+DEMOS = DEMOS_DIR + "/demos.npz"
+BC_DIR = "data/bc/{env}/{level}"
+BC_ACTOR, BC_REPORT = _files(BC_DIR, "actor.pt", "bc.json")
 PRETRAIN_DIR = "data/pretrain/{env}/{level}/{source}/{pretrain}/seed{seed}"
 PRETRAIN_CHECKPOINT = PRETRAIN_DIR + "/checkpoint.pt"
 RUN_DIR = "data/runs/{env}/{level}/{source}/{method}/{alpha}/seed{seed}"
-RUN_CURVE = RUN_DIR + "/curve.parquet"
-RUN_CHECKPOINT = RUN_DIR + "/checkpoints/step{step}.pt"
-CURVES = "results/curves.parquet"
-SUMMARY = "results/summary.parquet"
+RUN_CURVE, RUN_CHECKPOINT = _files(RUN_DIR, "curve.parquet", "checkpoints/step{step}.pt")
+DIAGNOSE_DIR = "data/diagnostics/{env}/{level}/{source}/seed{seed}"
+DIAGNOSE_TABLE = DIAGNOSE_DIR + "/{table}.parquet"
+LOGS = "data/logs"
+
+RESULTS_DIR = "results"
+CURVES, SUMMARY, FIGURES_DIR, TABLES_DIR, DIAGNOSTICS_DIR = _files(
+    RESULTS_DIR, "curves.parquet", "summary.parquet", "figures", "tables", "diagnostics")
+ENV_RESULTS_DIR = "results/envs/{env}"
+ENV_CURVES, ENV_SUMMARY = _files(ENV_RESULTS_DIR, "curves.parquet", "summary.parquet")
+FIGURE = FIGURES_DIR + "/{name}.png"
+TABLE_FORMATS = ("md", "tex", "csv")
+TABLE_ONE = TABLES_DIR + "/table1.{fmt}"
+DIAGNOSTICS_TABLE, DIAGNOSTIC_FIGURES_DIR, FIG7 = _files(
+    DIAGNOSTICS_DIR, "{table}.parquet", "{env}/{level}/{source}", "{env}/{source}/fig7_action_gradient_norm.png")
+DIAGNOSTIC_FIGURE = DIAGNOSTIC_FIGURES_DIR + "/{name}.png"
+
+# The diagnostics' tables (their schemas are in wsrl.tables) and per-level figures.
+DIAGNOSTIC_TABLES = tuple(tables.DIAGNOSTICS)
+LEVEL_FIGURES = ("fig4_q_behaviour_vs_random", "fig5_q_pca", "fig6_q_percentiles", "fig9_frozen_q")
+
+
+def recorded_config(directory: str) -> str:
+    """The `config.yaml` every stage writes next to its outputs (the resolved config it ran with)."""
+    return f"{directory}/config.yaml"
 
 
 def snapshot_path(env: str, seed: int, level: str) -> str:
@@ -38,38 +68,10 @@ def snapshot_buffer_path(env: str, seed: int, level: str) -> str:
     return f"{TD3_SNAPSHOTS.format(env=env, seed=seed)}/{level}.buffer.pt"
 
 
-@dataclass(frozen=True)
-class RunKey:
-    env: str
-    level: str
-    source: str
-    method: str
-    alpha: str  # tag: NO_ALPHA or format_number(α)
-    seed: int
-
-    @property
-    def fields(self) -> dict:
-        return dict(env=self.env, level=self.level, source=self.source, method=self.method,
-                    alpha=self.alpha, seed=self.seed)
-
-    @property
-    def curve(self) -> str:
-        return RUN_CURVE.format(**self.fields)
-
-    @property
-    def pretrain(self) -> str | None:
-        return pretrain_id(self.method, self.alpha)
-
-    @property
-    def pretrain_checkpoint(self) -> str | None:
-        """The checkpoint the run forks from (None for methods with their own runner)."""
-        return None if self.pretrain is None else PRETRAIN_CHECKPOINT.format(**self.fields, pretrain=self.pretrain)
-
-
-def alpha_tags(config: dict, method: str) -> list[str]:
-    if methods.get(method).alpha is None:
-        return [NO_ALPHA]
-    return [format_number(a) for a in config["methods"][method]["alphas"]]
+# --- number tags ---------------------------------------------------------------------------------------
+def format_number(value: float) -> str:
+    """Compact, reversible tag for a level or α in paths: 4000 -> '4000', 1e-4 -> '0.0001'."""
+    return f"{value:g}"
 
 
 def parse_alpha(tag: str) -> float | None:
@@ -81,28 +83,123 @@ def alpha_value(tag: str) -> float:
     return float("nan") if tag == NO_ALPHA else float(tag)
 
 
-def expert_seed(config: dict, env: str) -> int | None:
-    expert = config["envs"][env]["expert"]
-    return expert["seed"] if expert["kind"] == "td3" else None
+# --- per-env questions -------------------------------------------------------------------------------
+def env_methods(config: dict, env: str) -> list[str]:
+    return list(config["envs"][env].get("methods", config["methods"]))
+
+
+def env_sources(config: dict, env: str) -> list[str]:
+    return list(config["envs"][env].get("sources", config["sources"]))
+
+
+def env_setting(config: dict, env: str, key: str, default_section: str, default_key: str) -> Any:
+    """An env's override of a study-wide setting (e.g. `bc_steps` for `bc.steps`)."""
+    return config["envs"][env].get(key, config[default_section][default_key])
+
+
+def max_episode_steps(config: dict, env: str) -> int | None:
+    return config["envs"][env].get("max_episode_steps")
 
 
 def is_scripted(config: dict, env: str) -> bool:
     return config["envs"][env]["expert"]["kind"] == "scripted"
 
 
+def expert_seed(config: dict, env: str) -> int | None:
+    expert = config["envs"][env]["expert"]
+    return expert["seed"] if expert["kind"] == "td3" else None
+
+
+def levels(config: dict, env: str) -> list[str]:
+    """Expert level tags of an env: its target returns, or SCRIPTED."""
+    if is_scripted(config, env):
+        return [SCRIPTED]
+    return [format_number(level) for level in config["envs"][env]["expert"]["levels"]]
+
+
+def alpha_tags(config: dict, method: str) -> list[str]:
+    if methods.get(method).alpha is None:
+        return [NO_ALPHA]
+    return [format_number(a) for a in config["methods"][method]["alphas"]]
+
+
+def method_options(config: dict, method: str) -> dict:
+    """A method's configured options without its α grid (a run's α is its own)."""
+    return {k: v for k, v in config["methods"].get(method, {}).items() if k != "alphas"}
+
+
+def baseline_method() -> str:
+    """The from-scratch baseline (TD3): its runs are the expert-training runs."""
+    (name,) = [name for name, method in methods.registry().items() if method.from_scratch]
+    return name
+
+
+def runs_baseline(config: dict, env: str) -> bool:
+    """True when the env runs the from-scratch baseline (it needs a TD3 expert run)."""
+    return baseline_method() in env_methods(config, env) and not is_scripted(config, env)
+
+
 def td3_seeds(config: dict, env: str) -> list[int]:
     """Seeds of the TD3-from-scratch runs of an env: the baseline's seeds and the expert's seed."""
     if is_scripted(config, env):
         return []
-    seeds = set(config["seeds"]) if "td3" in env_methods(config, env) else set()
-    needs_expert = any(not methods.get(m).from_scratch for m in env_methods(config, env))
-    if needs_expert:
+    seeds = set(config["seeds"]) if runs_baseline(config, env) else set()
+    if any(not methods.get(m).from_scratch for m in env_methods(config, env)):
         seeds.add(expert_seed(config, env))
     return sorted(seeds)
 
 
-def levels(config: dict, env: str) -> list[str]:
-    return expert_level_tags(config, env)
+# --- runs ------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RunKey:
+    """One run of the study. `level` and `alpha` are path tags; `identity` holds the table values."""
+
+    env: str
+    level: str
+    source: str
+    method: str
+    alpha: str  # tag: NO_ALPHA or format_number(α)
+    seed: int
+
+    @classmethod
+    def baseline(cls, env: str, seed: int) -> RunKey:
+        return cls(env, NO_LEVEL, NO_SOURCE, baseline_method(), NO_ALPHA, seed)
+
+    @property
+    def fields(self) -> dict:
+        """Path fields (the wildcards of the rules)."""
+        return dict(env=self.env, level=self.level, source=self.source, method=self.method,
+                    alpha=self.alpha, seed=self.seed)
+
+    @property
+    def identity(self) -> dict:
+        """The run's identity columns in every table (wsrl.tables.RUN_IDENTITY)."""
+        return {"env": self.env, "expert_level": self.level, "source": self.source, "method": self.method,
+                "alpha": alpha_value(self.alpha), "seed": self.seed}
+
+    @property
+    def from_scratch(self) -> bool:
+        return methods.get(self.method).from_scratch
+
+    @property
+    def directory(self) -> str:
+        return TD3_DIR.format(env=self.env, seed=self.seed) if self.from_scratch else RUN_DIR.format(**self.fields)
+
+    @property
+    def curve(self) -> str:
+        return TD3_CURVE.format(env=self.env, seed=self.seed) if self.from_scratch else RUN_CURVE.format(**self.fields)
+
+    def checkpoint(self, step: int) -> str:
+        return RUN_CHECKPOINT.format(**self.fields, step=step)
+
+    @property
+    def pretrain(self) -> str | None:
+        return pretrain_id(self.method, self.alpha)
+
+    @property
+    def pretrain_checkpoint(self) -> str | None:
+        """The checkpoint the run forks from (None for methods with their own runner)."""
+        return None if self.pretrain is None else PRETRAIN_CHECKPOINT.format(**self.fields, pretrain=self.pretrain)
 
 
 def warmstart_runs(config: dict) -> list[RunKey]:
@@ -117,6 +214,18 @@ def warmstart_runs(config: dict) -> list[RunKey]:
                         for seed in config["seeds"]:
                             runs.append(RunKey(env, level, source, method, alpha, seed))
     return runs
+
+
+def baseline_runs(config: dict) -> list[RunKey]:
+    """The TD3-from-scratch baseline's runs (the expert-training runs of the configured seeds)."""
+    return [RunKey.baseline(env, seed) for env in config["envs"] if runs_baseline(config, env)
+            for seed in config["seeds"]]
+
+
+def study_runs(config: dict, env: str | None = None) -> list[RunKey]:
+    """Every run whose curve the results aggregate (of one env, when given)."""
+    runs = warmstart_runs(config) + baseline_runs(config)
+    return [key for key in runs if env is None or key.env == env]
 
 
 def pretrain_id(method: str, alpha_tag: str) -> str | None:
@@ -144,3 +253,97 @@ def resolve_pretrain(pretrain: str) -> tuple[str | None, str, tuple[str, ...]]:
     if unknown or methods.ACTOR not in parts:
         raise ValueError(f"bad pretraining id {pretrain!r}")
     return None, NO_ALPHA, parts
+
+
+# --- diagnostics ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DiagnosedRun:
+    """One (env, expert level, source, seed) the diagnostics analyse."""
+
+    env: str
+    level: str
+    source: str
+    seed: int
+
+    @property
+    def fields(self) -> dict:
+        return dict(env=self.env, level=self.level, source=self.source, seed=self.seed)
+
+    @property
+    def identity(self) -> dict:
+        return {"env": self.env, "expert_level": self.level, "source": self.source, "seed": self.seed}
+
+    @property
+    def directory(self) -> str:
+        return DIAGNOSE_DIR.format(**self.fields)
+
+    def table(self, name: str) -> str:
+        return DIAGNOSE_TABLE.format(**self.fields, table=name)
+
+    @property
+    def pretrain_checkpoint(self) -> str:
+        """The shared `actor` pretraining: its critic is Q_NL."""
+        return PRETRAIN_CHECKPOINT.format(**self.fields, pretrain=methods.ACTOR)
+
+    @property
+    def reference_run(self) -> RunKey:
+        return RunKey(self.env, self.level, self.source, REFERENCE_METHOD, NO_ALPHA, self.seed)
+
+
+def diagnosed_runs(config: dict, **match) -> list[DiagnosedRun]:
+    """The diagnostics' (env, level, source, seed) combinations, optionally those matching `match`."""
+    d = config["diagnostics"]
+    runs = [DiagnosedRun(env, level, source, seed) for env in d["envs"] for level in levels(config, env)
+            for source in env_sources(config, env) for seed in d["seeds"]]
+    return [r for r in runs if all(getattr(r, k) == v for k, v in match.items())]
+
+
+def diagnostic_table_paths(config: dict, **match) -> list[str]:
+    return [run.table(name) for run in diagnosed_runs(config, **match) for name in DIAGNOSTIC_TABLES]
+
+
+def diagnostic_figure_paths(config: dict) -> list[str]:
+    combos = sorted({(r.env, r.level, r.source) for r in diagnosed_runs(config)})
+    paths = [DIAGNOSTIC_FIGURE.format(env=e, level=lv, source=s, name=name) for e, lv, s in combos
+             for name in LEVEL_FIGURES]
+    return paths + sorted({FIG7.format(env=e, source=s) for e, _, s in combos})
+
+
+# --- results ------------------------------------------------------------------------------------------------
+def _runs(config: dict, *names: str) -> bool:
+    """True when the config runs every one of `names` (each on some env)."""
+    return set(names) <= {m for env in config["envs"] for m in env_methods(config, env)}
+
+
+# Figure name -> whether the config has what it compares (the drawing is in wsrl.stages.plot).
+FIGURES = {
+    "fig1_warmstart_variants": lambda c: _runs(c, "ws_td3") and (_runs(c, "ws_td3_q") or _runs(c, "ws_td3_qbuf")),
+    "fig2_expert_levels": lambda c: _runs(c, "ws_td3") and max(len(levels(c, env)) for env in c["envs"]) > 1,
+    "fig3_ws_vs_scratch": lambda c: _runs(c, "ws_td3", baseline_method()),
+    "fig8_grad_clip": lambda c: _runs(c, "grad_clip"),
+    "fig10_bc_policy_penalty": lambda c: _runs(c, "bc_policy_penalty"),
+    "fig11_ccl_pqd": lambda c: _runs(c, "ccl_pqd"),
+    "fig12_pareto": lambda c: True,
+}
+
+
+def figure_names(config: dict) -> list[str]:
+    return [name for name, wanted in FIGURES.items() if wanted(config)]
+
+
+def figure_paths(config: dict) -> list[str]:
+    return [FIGURE.format(name=name) for name in figure_names(config)]
+
+
+def table_paths() -> list[str]:
+    return [TABLE_ONE.format(fmt=fmt) for fmt in TABLE_FORMATS]
+
+
+def diagnostics_result_paths() -> list[str]:
+    return [DIAGNOSTICS_TABLE.format(table=name) for name in DIAGNOSTIC_TABLES]
+
+
+def all_targets(config: dict) -> list[str]:
+    """What `snakemake` builds by default: every table and figure of the study."""
+    return [CURVES, SUMMARY, *figure_paths(config), *table_paths(), *diagnostic_figure_paths(config),
+            *diagnostics_result_paths()]

@@ -1,6 +1,6 @@
 """The off-policy training loop shared by expert training, critic pretraining and warm-start runs.
 
-A run is a sequence of phases over environment steps (protocol.md):
+A run is a sequence of phases over environment steps (README "The protocol"):
   collection   [0, collection_end)            act, fill the buffer, no updates
   critic_only  [collection_end, critic_end)   critic updates, actor frozen
   policy       [critic_end, total)            critic and delayed actor updates
@@ -14,14 +14,14 @@ import math
 import sys
 import time
 from dataclasses import dataclass
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import torch
 
 from wsrl.buffer import ReplayBuffer
 from wsrl.envs import training_seed
-from wsrl.evaluation import Evaluator
+from wsrl.evaluation import Evaluator, evaluation_row
 from wsrl.td3 import TD3
 
 
@@ -45,12 +45,12 @@ class Phases:
     random_collection: bool
 
     @classmethod
-    def warm_start(cls, phases: dict) -> "Phases":
+    def warm_start(cls, phases: dict) -> Phases:
         collection = phases["collection_steps"]
         return cls(collection, collection + phases["critic_only_steps"], phases["total_steps"], False)
 
     @classmethod
-    def from_scratch(cls, random_steps: int, total: int) -> "Phases":
+    def from_scratch(cls, random_steps: int, total: int) -> Phases:
         return cls(random_steps, random_steps, total, True)
 
     def phase(self, step: int) -> str:
@@ -122,20 +122,10 @@ class OffPolicyRun:
 
     def _evaluate(self, on_eval) -> None:
         result = self.evaluator(self.agent.act_batch)
-        logged = self.agent.log.pop()
-        row = {
-            "step": self.step,
-            "phase": self.phases.phase_after(self.step),
-            "return_mean": result.return_mean,
-            "return_std": result.return_std,
-            "success_rate": result.success_rate,
-            "alpha_effective": self.agent.current_alpha(),
-            "confidence_p": logged.get("confidence_p", math.nan),
-            "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
-            "critic_loss": logged.get("critic_loss", math.nan),
-            "q_action_grad_norm": self._action_gradient_norm(),
-            "wall_seconds": self.elapsed_before + time.perf_counter() - self.started,
-        }
+        row = evaluation_row(self.step, self.phases.phase_after(self.step), result, self.agent.log.pop(),
+                             wall_seconds=self.elapsed_before + time.perf_counter() - self.started,
+                             alpha_effective=self.agent.current_alpha(),
+                             q_action_grad_norm=self._action_gradient_norm())
         self.rows.append(row)
         elapsed = time.perf_counter() - self.started
         print(

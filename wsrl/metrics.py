@@ -1,6 +1,6 @@
 """Study metrics: the across-seed mean curve, max drop / max performance, VaR / CVaR, Pareto front.
 
-Definitions (protocol.md; README "Metrics"):
+Definitions (README "Metrics"):
   m_t              mean over seeds of the evaluation return at evaluation t
   max drop         -(m_0 - min_t m_t), so 0 is best and more negative is worse
   max performance  max_t m_t

@@ -50,6 +50,28 @@ SUMMARY = {
 }
 
 
+# --- diagnostics (one set per env x expert level x source x seed; README "Diagnostics tables") ----------
+CRITICS = ("Q_NL", "Q_beta")  # the fresh critic after the critic-only phase; the expert's critic
+FROZEN_SETS = ("(s_β, π_β(s_β))", "(s_β, π_U(s_β))", "(s_U, π_β(s_β))", "(s_U, π_U(s_U))")  # Fig 9's inputs
+DIAGNOSED_IDENTITY = {"env": "string", "expert_level": "string", "source": "string", "seed": "int64"}
+DIAGNOSTICS = {
+    "q_episode": {**DIAGNOSED_IDENTITY, "critic": "string", "t": "int64", "q_behaviour": "float64",
+                  "q_random": "float64"},
+    "q_pca": {**DIAGNOSED_IDENTITY, "critic": "string", "sample": "int64", "pc1": "float64", "pc2": "float64",
+              "q": "float64", "is_behaviour": "bool"},
+    "q_percentiles": {**DIAGNOSED_IDENTITY, "critic": "string", "state": "int64", "percentile": "float64",
+                      "q_behaviour": "float64", "q_noisy_mean": "float64"},
+    "q_histograms": {**DIAGNOSED_IDENTITY, "critic": "string", "state": "int64", "bin": "int64",
+                     "bin_left": "float64", "bin_right": "float64", "count": "int64", "q_behaviour": "float64",
+                     "percentile": "float64"},
+    "frozen_q": {**DIAGNOSED_IDENTITY, "set": "string", "t": "int64", "q": "float64", "episode_return": "float64"},
+    "frozen_q_histograms": {**DIAGNOSED_IDENTITY, "set": "string", "bin": "int64", "bin_left": "float64",
+                            "bin_right": "float64", "count": "int64"},
+    "action_grad_norm": {**DIAGNOSED_IDENTITY, "step": "int64", "phase": "string", "q_action_grad_norm": "float64",
+                         "return_mean": "float64"},
+}
+
+
 def typed_frame(rows: list[dict] | pd.DataFrame, schema: dict[str, str]) -> pd.DataFrame:
     frame = pd.DataFrame(rows)
     missing = [c for c in schema if c not in frame.columns]

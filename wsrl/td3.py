@@ -1,11 +1,13 @@
 """TD3 (Fujimoto et al., 2018), the base of every off-policy method in the study.
 
-Hyperparameters are protocol.md's, read from config. A warm-start method subclasses
-`TD3` and overrides only what it changes:
+Hyperparameters are the protocol's (README "The protocol"), read from config. A warm-start
+method subclasses `TD3` and overrides only what it changes:
   * `td_target(batch)`        the critic's regression target (critic-side methods);
   * `actor_backward(batch)`   the gradient written into the actor's parameters;
   * `make_actor()`            the policy network, when it is not a plain MLP;
-  * `actor_lr`                the actor's learning rate.
+  * `actor_lr`                the actor's learning rate;
+  * `load_actor(state)`       how the behavioural policy enters the agent (e.g. a frozen copy);
+  * `current_alpha()`         the α in effect, logged with every evaluation (e.g. a schedule).
 Everything else (sampling, the delayed update, target networks, logging) is shared.
 """
 
@@ -38,7 +40,7 @@ class TD3Config:
     random_steps: int
 
     @classmethod
-    def from_config(cls, section: dict) -> "TD3Config":
+    def from_config(cls, section: dict) -> TD3Config:
         return cls(**{**section, "hidden_sizes": tuple(section["hidden_sizes"])})
 
 

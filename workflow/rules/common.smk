@@ -1,20 +1,23 @@
-# Shared helpers of the rules: the resolved config every job reads, the grid, per-rule settings.
+# Shared by the rules: the resolved config every job reads, and the input functions.
+#
+# Lint by design: rules declare no conda environment or container; the project pins its pip
+# packages in pyproject.toml and every job runs the Python that runs Snakemake.
 
+import os
 import sys
 
-from wsrl import grid, methods
-from wsrl.stages import aggregate as aggregate_stage
-from wsrl.stages import plot as plot_stage
-from wsrl.stages.warmstart import fork_settings
+from wsrl import methods, settings
 
 # Jobs read the exact config this invocation resolved (several --configfile merged, --config
-# applied), written under a content-addressed name that no rule owns.
+# applied), written under a content-addressed name that no rule owns; the CLI finds it in
+# WSRL_CONFIG. Jobs run this interpreter's `python`, one torch/BLAS thread per job unless
+# configured otherwise: parallelism comes from jobs.
 RESOLVED_CONFIG = study_config.dump_resolved(STUDY, ".snakemake/wsrl")
-WSRL = f"{sys.executable} -m wsrl"
 TRAIN_THREADS = STUDY["torch_threads"]
-
-# One torch/BLAS thread per job unless configured otherwise: parallelism comes from jobs.
-shell.prefix(f"export OMP_NUM_THREADS={TRAIN_THREADS} MKL_NUM_THREADS={TRAIN_THREADS}; ")
+shell.prefix(
+    f"export PATH={os.path.dirname(sys.executable)}:$PATH WSRL_CONFIG={RESOLVED_CONFIG}"
+    f" OMP_NUM_THREADS={TRAIN_THREADS} MKL_NUM_THREADS={TRAIN_THREADS}; "
+)
 
 wildcard_constraints:
     env="[A-Za-z]+-v[0-9]+",
@@ -26,8 +29,12 @@ wildcard_constraints:
     seed="[0-9]+",
 
 
-def env_config(env):
-    return STUDY["envs"][env]
+def log_file(pattern):
+    return f"{grid.LOGS}/{pattern}.log"
+
+
+def benchmark_file(pattern):
+    return f"{grid.LOGS}/{pattern}.benchmark.tsv"
 
 
 def expert_snapshots(env):
@@ -43,23 +50,20 @@ def behavioural_actor(wildcards):
     return expert_snapshots(wildcards.env)
 
 
-# Params carry the config each job depends on, so changing a value reruns exactly the jobs
-# it affects (Snakemake's params rerun trigger).
-def td3_settings(wildcards):
-    return {"td3": STUDY["td3"], "evaluation": STUDY["evaluation"], "phases": STUDY["phases"],
-            "env": env_config(wildcards.env), "methods": list(STUDY["methods"]), "device": STUDY["device"]}
+def pretrain_inputs(wildcards):
+    loads = grid.resolve_pretrain(wildcards.pretrain)[2]
+    inputs = [behavioural_actor(wildcards)]
+    if methods.CRITIC in loads or methods.BUFFER in loads:
+        inputs.append(expert_snapshots(wildcards.env))
+    return inputs
 
 
-def method_options(method):
-    """A method's options without its α grid (a run's α is its wildcard)."""
-    return {k: v for k, v in STUDY["methods"][method].items() if k != "alphas"} if method else None
+def run_key(wildcards):
+    return grid.RunKey(wildcards.env, wildcards.level, wildcards.source, wildcards.method, wildcards.alpha,
+                       int(wildcards.seed))
 
 
-def pretrain_settings(wildcards):
-    method = grid.resolve_pretrain(wildcards.pretrain)[0]
-    return {**fork_settings(STUDY, wildcards.env), "method": method_options(method)}
-
-
-def warmstart_settings(wildcards):
-    return {**fork_settings(STUDY, wildcards.env), "method": method_options(wildcards.method),
-            "checkpoint_steps": STUDY["diagnostics"]["checkpoint_steps"]}
+def fig7_inputs(wildcards):
+    runs = grid.diagnosed_runs(STUDY, env=wildcards.env, source=wildcards.source)
+    return [*grid.diagnostic_table_paths(STUDY, env=wildcards.env, source=wildcards.source),
+            *[run.reference_run.curve for run in runs]]

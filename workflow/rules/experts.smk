@@ -6,16 +6,16 @@ rule train_expert:
     output:
         curve=grid.TD3_CURVE,
         snapshots=directory(grid.TD3_SNAPSHOTS),
-        config=grid.TD3_DIR + "/config.yaml",
+        config=grid.recorded_config(grid.TD3_DIR),
     params:
-        settings=td3_settings,
+        settings=lambda w: settings.train_expert(STUDY, w.env),
     threads: TRAIN_THREADS
     log:
-        "data/logs/train_expert/{env}/seed{seed}.log",
+        log_file("train_expert/{env}/seed{seed}"),
     benchmark:
-        "data/logs/train_expert/{env}/seed{seed}.benchmark.tsv"
+        benchmark_file("train_expert/{env}/seed{seed}")
     shell:
-        "{WSRL} train-expert --config {RESOLVED_CONFIG} --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
+        "python -m wsrl train-expert --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
 
 
 rule rollout:
@@ -24,17 +24,16 @@ rule rollout:
         lambda w: expert_snapshots(w.env),
     output:
         demos=grid.DEMOS,
-        config="data/demos/{env}/{level}/config.yaml",
+        config=grid.recorded_config(grid.DEMOS_DIR),
     params:
-        settings=lambda w: {"demonstrations": STUDY["demonstrations"], "seed": STUDY["bc"]["seed"],
-                            "env": env_config(w.env)},
+        settings=lambda w: settings.rollout(STUDY, w.env),
     threads: TRAIN_THREADS
     log:
-        "data/logs/rollout/{env}/{level}.log",
+        log_file("rollout/{env}/{level}"),
     benchmark:
-        "data/logs/rollout/{env}/{level}.benchmark.tsv"
+        benchmark_file("rollout/{env}/{level}")
     shell:
-        "{WSRL} rollout --config {RESOLVED_CONFIG} --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
+        "python -m wsrl rollout --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
 
 
 rule bc:
@@ -44,14 +43,13 @@ rule bc:
     output:
         actor=grid.BC_ACTOR,
         report=grid.BC_REPORT,
-        config="data/bc/{env}/{level}/config.yaml",
+        config=grid.recorded_config(grid.BC_DIR),
     params:
-        settings=lambda w: {"bc": STUDY["bc"], "hidden_sizes": STUDY["td3"]["hidden_sizes"],
-                            "evaluation": STUDY["evaluation"], "env": env_config(w.env)},
+        settings=lambda w: settings.bc(STUDY, w.env),
     threads: TRAIN_THREADS
     log:
-        "data/logs/bc/{env}/{level}.log",
+        log_file("bc/{env}/{level}"),
     benchmark:
-        "data/logs/bc/{env}/{level}.benchmark.tsv"
+        benchmark_file("bc/{env}/{level}")
     shell:
-        "{WSRL} bc --config {RESOLVED_CONFIG} --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
+        "python -m wsrl bc --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"

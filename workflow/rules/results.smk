@@ -4,33 +4,35 @@
 rule aggregate:
     """Every run -> results/curves.parquet (one row per run x evaluation) and results/summary.parquet."""
     input:
-        aggregate_stage.curve_paths(STUDY),
+        [key.curve for key in grid.study_runs(STUDY)],
     output:
         curves=grid.CURVES,
         summary=grid.SUMMARY,
-        config="results/config.yaml",
+        config=grid.recorded_config(grid.RESULTS_DIR),
     params:
-        settings={"total_steps": STUDY["phases"]["total_steps"], "seeds": STUDY["seeds"]},
+        settings=settings.aggregate(STUDY),
     log:
-        "data/logs/aggregate.log",
+        log_file("aggregate/all"),
     benchmark:
-        "data/logs/aggregate.benchmark.tsv"
+        benchmark_file("aggregate/all")
     shell:
-        "{WSRL} aggregate --config {RESOLVED_CONFIG} > {log} 2>&1"
+        "python -m wsrl aggregate > {log} 2>&1"
 
 
 rule aggregate_env:
     """One environment's runs only: `snakemake -j2 results/envs/<env>/summary.parquet`."""
     input:
-        lambda w: aggregate_stage.curve_paths(STUDY, env=w.env),
+        lambda w: [key.curve for key in grid.study_runs(STUDY, env=w.env)],
     output:
-        curves="results/envs/{env}/curves.parquet",
-        summary="results/envs/{env}/summary.parquet",
-        config="results/envs/{env}/config.yaml",
+        curves=grid.ENV_CURVES,
+        summary=grid.ENV_SUMMARY,
+        config=grid.recorded_config(grid.ENV_RESULTS_DIR),
+    params:
+        settings=settings.aggregate(STUDY),
     log:
-        "data/logs/aggregate/{env}.log",
+        log_file("aggregate/{env}"),
     shell:
-        "{WSRL} aggregate --config {RESOLVED_CONFIG} --env {wildcards.env} > {log} 2>&1"
+        "python -m wsrl aggregate --env {wildcards.env} > {log} 2>&1"
 
 
 rule plot:
@@ -39,12 +41,12 @@ rule plot:
         grid.CURVES,
         grid.SUMMARY,
     output:
-        plot_stage.figure_paths(STUDY),
-        plot_stage.table_paths(),
-        config=plot_stage.FIGURES_DIR + "/config.yaml",
+        grid.figure_paths(STUDY),
+        grid.table_paths(),
+        config=grid.recorded_config(grid.FIGURES_DIR),
     log:
-        "data/logs/plot.log",
+        log_file("plot/all"),
     benchmark:
-        "data/logs/plot.benchmark.tsv"
+        benchmark_file("plot/all")
     shell:
-        "{WSRL} plot --config {RESOLVED_CONFIG} > {log} 2>&1"
+        "python -m wsrl plot > {log} 2>&1"

@@ -11,7 +11,8 @@ import importlib
 import pkgutil
 from dataclasses import dataclass, field
 from functools import cache
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 # Parts of an expert a run may copy before it starts.
 ACTOR, CRITIC, BUFFER = "actor", "critic", "buffer"

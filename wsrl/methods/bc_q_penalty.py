@@ -21,9 +21,13 @@ from wsrl.td3 import TD3
 class BCQPenalty(TD3):
     state_attributes = TD3.state_attributes + ("behaviour",)
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.behaviour = copy.deepcopy(self.actor).requires_grad_(False)  # π_β, set by load_actor
+
     def load_actor(self, actor_state):
         super().load_actor(actor_state)
-        self.behaviour = copy.deepcopy(self.actor).requires_grad_(False)
+        self.behaviour.load_state_dict(actor_state)
 
     def td_target(self, batch):
         target = super().td_target(batch)

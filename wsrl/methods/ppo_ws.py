@@ -22,7 +22,7 @@ import torch
 from torch import nn
 
 from wsrl.envs import training_seed
-from wsrl.evaluation import Evaluator
+from wsrl.evaluation import Evaluator, evaluation_row
 from wsrl.loop import COLLECTION, POLICY, START_STREAM, Phases
 from wsrl.methods import ACTOR, Method
 from wsrl.nets import Actor, mlp
@@ -119,34 +119,23 @@ def gae(rewards, values, next_values, terminated, episode_end, discount, lam):
     return advantages
 
 
-def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: str,
-        checkpoint_steps=(), save_checkpoint=None) -> list[dict]:
-    """One warm-started PPO run; returns the evaluation rows (the curve).
+def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: int, env, spec, evaluator: Evaluator,
+        actor_state: dict, seed: int, device, label: str, checkpoint_steps=(), save_checkpoint=None) -> list[dict]:
+    """One warm-started PPO run with the method's `options`; returns the evaluation rows (the curve).
 
     At each of `checkpoint_steps` it calls save_checkpoint(step, policy state, value state).
     """
-    options = dict(config["methods"]["ppo_ws"])
-    agent = PPOAgent(spec, list(config["td3"]["hidden_sizes"]), options, device, seed)
+    agent = PPOAgent(spec, hidden_sizes, options, device, seed)
     agent.load_actor(actor_state)
-    phases = Phases.warm_start(config["phases"])
-    max_steps = config["envs"][spec.env_id].get("max_episode_steps")
-    evaluator = Evaluator(spec.env_id, seed, config["evaluation"]["episodes"], max_steps)
-    every = config["evaluation"]["every_steps"]
     generator = torch.Generator(device=agent.device).manual_seed(seed)
     low, high = spec.action_low, spec.action_high
     rows, started = [], time.perf_counter()
 
     def evaluate(step: int) -> None:
-        result = evaluator(agent.act_batch)
-        logged = agent.log.pop()
-        rows.append({"step": step, "phase": phases.phase_after(step), "return_mean": result.return_mean,
-                     "return_std": result.return_std, "success_rate": result.success_rate,
-                     "alpha_effective": math.nan, "confidence_p": math.nan,
-                     "actor_grad_norm": logged.get("actor_grad_norm", math.nan),
-                     "critic_loss": logged.get("critic_loss", math.nan), "q_action_grad_norm": math.nan,
-                     "wall_seconds": time.perf_counter() - started})
-        print(f"[{label}] step {step:>8d}/{phases.total} {rows[-1]['phase']:<11s} eval {result.return_mean:10.1f} "
-              f"± {result.return_std:7.1f}  value-loss {rows[-1]['critic_loss']:10.4g}", flush=True)
+        rows.append(evaluation_row(step, phases.phase_after(step), evaluator(agent.act_batch), agent.log.pop(),
+                                   wall_seconds=time.perf_counter() - started))
+        print(f"[{label}] step {step:>8d}/{phases.total} {rows[-1]['phase']:<11s} eval {rows[-1]['return_mean']:10.1f} "
+              f"± {rows[-1]['return_std']:7.1f}  value-loss {rows[-1]['critic_loss']:10.4g}", flush=True)
 
     obs, _ = env.reset(seed=training_seed(seed, START_STREAM))
     step, updates_total = 0, math.ceil(phases.total / options["rollout_steps"])
@@ -169,7 +158,7 @@ def run(config: dict, env, spec, actor_state: dict, seed: int, device, label: st
                 buffers[key].append(value)
             obs = env.reset()[0] if terminated or truncated else next_obs
             step += 1
-            if step % every == 0:
+            if step % eval_every == 0:
                 evaluate(step)
             if step in checkpoint_steps:
                 save_checkpoint(step, agent.policy.state_dict(), agent.value.state_dict())

@@ -1,8 +1,8 @@
-"""Stage `bc`: behaviour cloning on the demonstrations (protocol.md).
+"""Stage `bc`: behaviour cloning on the demonstrations (README "The protocol").
 
 A deterministic actor of the TD3 architecture regresses the demonstrated actions (MSE),
 Adam with lr `bc.lr`, batch `bc.batch_size`, `bc.steps` steps (an env may override:
-protocol.md uses 5,000 for HalfCheetah and 50,000 elsewhere). It is evaluated like every
+the protocol uses 5,000 for HalfCheetah and 50,000 elsewhere). It is evaluated like every
 run, and the result goes to bc.json next to the actor.
 """
 
@@ -14,11 +14,10 @@ import numpy as np
 import torch
 
 from wsrl import grid
-from wsrl.config import env_setting
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, save_json, save_torch
 from wsrl.nets import Actor
-from wsrl.stages.common import make_training_env, max_episode_steps, record_config, setup_torch
+from wsrl.stages.common import make_training_env, record_config, setup_torch
 
 
 def load_demonstrations(path: str | Path) -> dict:
@@ -51,7 +50,7 @@ def run(config: dict, env_id: str, level: str) -> None:
     hidden = list(config["td3"]["hidden_sizes"])
     actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(device)
     optimizer = torch.optim.Adam(actor.parameters(), lr=config["bc"]["lr"], foreach=True)
-    steps = env_setting(config, env_id, "bc_steps", "bc", "steps")
+    steps = grid.env_setting(config, env_id, "bc_steps", "bc", "steps")
     batch = config["bc"]["batch_size"]
     running = torch.zeros((), device=device)
     for step in range(1, steps + 1):
@@ -68,7 +67,7 @@ def run(config: dict, env_id: str, level: str) -> None:
     with torch.no_grad():
         full_mse = float((actor(obs) - actions).square().mean())
 
-    evaluator = Evaluator(env_id, seed, config["evaluation"]["episodes"], max_episode_steps(config, env_id))
+    evaluator = Evaluator.for_run(config, env_id, seed)
     with torch.no_grad():
         result = evaluator(lambda o: actor(torch.as_tensor(o, dtype=torch.float32, device=device)).cpu().numpy())
     evaluator.close()
@@ -84,5 +83,4 @@ def run(config: dict, env_id: str, level: str) -> None:
                "demonstration_return_mean": float(demos["episode_return"].mean()),
                "transitions": int(obs.shape[0])},
               grid.BC_REPORT.format(env=env_id, level=level))
-    record_config(Path(grid.BC_ACTOR.format(env=env_id, level=level)).parent, "bc",
-                  {"env": env_id, "level": level}, config)
+    record_config(grid.BC_DIR.format(env=env_id, level=level), "bc", {"env": env_id, "level": level}, config)

@@ -1,4 +1,4 @@
-"""Pieces every training stage uses: torch setup, envs, agents, the recorded config."""
+"""Pieces every training stage uses: torch setup, envs, agents and runs, the recorded config."""
 
 from __future__ import annotations
 
@@ -7,9 +7,12 @@ from pathlib import Path
 
 import torch
 
-from wsrl import methods
+from wsrl import grid, methods
+from wsrl.buffer import ReplayBuffer
 from wsrl.envs import EnvSpec, env_spec, make_env
+from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_yaml
+from wsrl.loop import OffPolicyRun, Phases
 from wsrl.td3 import TD3, TD3Config
 
 
@@ -25,12 +28,8 @@ def setup_torch(config: dict) -> torch.device:
     return device
 
 
-def max_episode_steps(config: dict, env_id: str) -> int | None:
-    return config["envs"][env_id].get("max_episode_steps")
-
-
 def make_training_env(config: dict, env_id: str):
-    env = make_env(env_id, max_episode_steps(config, env_id))
+    env = make_env(env_id, grid.max_episode_steps(config, env_id))
     return env, env_spec(env)
 
 
@@ -40,9 +39,15 @@ def build_agent(method: str | None, alpha: float | None, spec: EnvSpec, config: 
     hp = TD3Config.from_config(config["td3"])
     if method is None:
         return TD3(spec, hp, device, seed)
-    method_def = methods.get(method)
-    options = {k: v for k, v in config["methods"].get(method, {}).items() if k != "alphas"}
-    return method_def.agent(spec, hp, device, seed, alpha=alpha, options=options)
+    return methods.get(method).agent(spec, hp, device, seed, alpha=alpha, options=grid.method_options(config, method))
+
+
+def new_off_policy_run(config: dict, env_id: str, seed: int, agent: TD3, env, phases: Phases,
+                       label: str) -> OffPolicyRun:
+    """A run of `agent` from step 0: an empty buffer of td3.buffer_size, the run's evaluator."""
+    buffer = ReplayBuffer(agent.spec.obs_dim, agent.spec.act_dim, config["td3"]["buffer_size"], agent.device)
+    return OffPolicyRun(agent, env, buffer, phases, Evaluator.for_run(config, env_id, seed), seed,
+                        config["evaluation"]["every_steps"], label=label)
 
 
 def record_config(directory: str | Path, stage: str, arguments: dict, config: dict) -> None:
@@ -54,8 +59,17 @@ def record_config(directory: str | Path, stage: str, arguments: dict, config: di
             "versions": {"python": platform.python_version(), "torch": str(torch.__version__)},
             "config": config,
         },
-        Path(directory) / "config.yaml",
+        grid.recorded_config(str(directory)),
     )
+
+
+def behavioural_actor_path(config: dict, env_id: str, level: str, source: str) -> tuple[str, str]:
+    """(path, description) of the behavioural actor of a source: the BC actor or the expert snapshot."""
+    if source == "bc":
+        return grid.BC_ACTOR.format(env=env_id, level=level), "BC actor"
+    if grid.is_scripted(config, env_id):
+        raise CheckpointError(f"{env_id} has a scripted expert: source 'expert' has no actor to load")
+    return grid.snapshot_path(env_id, grid.expert_seed(config, env_id), level), "expert snapshot"
 
 
 def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str) -> dict:
@@ -69,3 +83,9 @@ def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str) -
             f"rebuild it with the current config"
         )
     return ckpt["actor"]
+
+
+def load_behavioural_actor(config: dict, env_id: str, level: str, source: str, spec: EnvSpec) -> dict:
+    """The actor state a warm-start run starts from."""
+    path, what = behavioural_actor_path(config, env_id, level, source)
+    return load_actor_state(path, spec, config, what)

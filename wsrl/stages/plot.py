@@ -10,32 +10,18 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
 import matplotlib.lines
-import matplotlib.ticker
+import matplotlib.pyplot as plt
+import pandas as pd
+import seaborn as sns
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-import seaborn as sns  # noqa: E402
+from wsrl import grid
+from wsrl.figures import STEPS, save_figure
+from wsrl.io import atomic_path, load_parquet, save_text
+from wsrl.metrics import pareto_front
+from wsrl.stages.common import record_config
 
-from wsrl import grid  # noqa: E402
-from wsrl.config import env_methods  # noqa: E402
-from wsrl.io import atomic_path, load_parquet, save_text  # noqa: E402
-from wsrl.metrics import pareto_front  # noqa: E402
-from wsrl.stages.common import record_config  # noqa: E402
-
-FIGURES_DIR = "results/figures"
-TABLES_DIR = "results/tables"
-TABLE_FORMATS = ("md", "tex", "csv")
-
-
-def _configured(config: dict) -> set[str]:
-    return {m for env in config["envs"] for m in env_methods(config, env)}
-
-
-def _max_levels(config: dict) -> int:
-    return max(len(grid.levels(config, env)) for env in config["envs"])
+BASELINE = grid.baseline_method()
 
 
 def _curves(methods: list[str], hue: str = "label", **kwargs):
@@ -43,40 +29,19 @@ def _curves(methods: list[str], hue: str = "label", **kwargs):
     return lambda curves, summary, title, path: learning_curves(curves, methods, hue, title, path, **kwargs)
 
 
-# name -> (title, when the config has what it compares, how it is drawn from (curves, summary))
+# name -> (title, how it is drawn from (curves, summary)); which figures a config builds: grid.FIGURES
 FIGURES = {
-    "fig1_warmstart_variants": (
-        "Warm start with actor / + critic / + critic and buffer (Fig 1)",
-        lambda c: "ws_td3" in _configured(c) and bool({"ws_td3_q", "ws_td3_qbuf"} & _configured(c)),
-        _curves(["ws_td3", "ws_td3_q", "ws_td3_qbuf"])),
-    "fig2_expert_levels": (
-        "WS-TD3 from experts of different levels (Fig 2)",
-        lambda c: "ws_td3" in _configured(c) and _max_levels(c) > 1,
-        _curves(["ws_td3"], hue="expert_level", by_level=True)),
-    "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)",
-                           lambda c: {"ws_td3", "td3"} <= _configured(c), _curves(["ws_td3", "td3"])),
-    "fig8_grad_clip": ("Gradient clipping thresholds against WS-TD3 (Fig 8)",
-                       lambda c: "grad_clip" in _configured(c), _curves(["grad_clip", "ws_td3"])),
-    "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)",
-                                lambda c: "bc_policy_penalty" in _configured(c),
-                                _curves(["bc_policy_penalty", "ws_td3"])),
-    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", lambda c: "ccl_pqd" in _configured(c),
-                      _curves(["ccl_pqd", "ws_td3", "td3"])),
-    "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)", lambda c: True,
+    "fig1_warmstart_variants": ("Warm start with actor / + critic / + critic and buffer (Fig 1)",
+                                _curves(["ws_td3", "ws_td3_q", "ws_td3_qbuf"])),
+    "fig2_expert_levels": ("WS-TD3 from experts of different levels (Fig 2)",
+                           _curves(["ws_td3"], hue="expert_level", by_level=True)),
+    "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)", _curves(["ws_td3", BASELINE])),
+    "fig8_grad_clip": ("Gradient clipping thresholds against WS-TD3 (Fig 8)", _curves(["grad_clip", "ws_td3"])),
+    "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)", _curves(["bc_policy_penalty", "ws_td3"])),
+    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", _curves(["ccl_pqd", "ws_td3", BASELINE])),
+    "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)",
                      lambda curves, summary, title, path: pareto(summary, path)),
 }
-
-
-def figure_names(config: dict) -> list[str]:
-    return [name for name, (_, wanted, _) in FIGURES.items() if wanted(config)]
-
-
-def figure_paths(config: dict) -> list[str]:
-    return [f"{FIGURES_DIR}/{name}.png" for name in figure_names(config)]
-
-
-def table_paths() -> list[str]:
-    return [f"{TABLES_DIR}/table1.{fmt}" for fmt in TABLE_FORMATS]
 
 
 def label(method: str, alpha: float) -> str:
@@ -97,19 +62,10 @@ def _panels(runs: pd.DataFrame, td3: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([runs, *baseline], ignore_index=True)
 
 
-STEPS = matplotlib.ticker.FuncFormatter(lambda x, _: f"{x / 1000:g}k")  # environment steps, in thousands
-
-
-def _save(fig, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-
-
 def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path,
                     by_level: bool = False) -> None:
     data = _with_labels(curves[curves["method"].isin(methods)])
-    runs, td3 = data[data["method"] != "td3"], data[data["method"] == "td3"]
+    runs, td3 = data[data["method"] != BASELINE], data[data["method"] == BASELINE]
     if by_level:  # one panel per env x source, expert level as hue
         data = runs.assign(panel=runs["env"] + " | " + runs["source"])
     else:
@@ -122,13 +78,13 @@ def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: s
     for ax in grid_.axes.flat:
         ax.xaxis.set_major_formatter(STEPS)
     grid_.figure.suptitle(title + " — median and IQR over seeds", y=1.02, size=10)
-    _save(grid_.figure, path)
+    save_figure(grid_.figure, path)
 
 
 def pareto(summary: pd.DataFrame, path: Path) -> None:
     """Fig 12. TD3 from scratch has no behavioural start to drop from: it is drawn as a line at
     its max performance, for reference, and is not part of the front."""
-    runs, scratch = summary[summary["method"] != "td3"], summary[summary["method"] == "td3"]
+    runs, scratch = summary[summary["method"] != BASELINE], summary[summary["method"] == BASELINE]
     runs = runs.assign(panel=runs["env"] + " | expert " + runs["expert_level"] + " | " + runs["source"])
     panels = sorted(runs["panel"].unique())
     cols = min(3, len(panels))
@@ -167,7 +123,7 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
     fig.suptitle("Max drop vs max performance per method × α (Fig 12); labels are α", y=1.08, size=10)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 TABLE_COLUMNS = {
@@ -219,16 +175,15 @@ def run(config: dict) -> None:
     sns.set_theme(style="whitegrid", context="paper")
     curves = load_parquet(grid.CURVES, what="curves table")
     summary = load_parquet(grid.SUMMARY, what="summary table")
-    figures = Path(FIGURES_DIR)
-    for name in figure_names(config):
-        title, _, draw = FIGURES[name]
-        path = figures / f"{name}.png"
-        draw(curves, summary, title, path)
+    for name in grid.figure_names(config):
+        title, draw = FIGURES[name]
+        path = grid.FIGURE.format(name=name)
+        draw(curves, summary, title, Path(path))
         print(f"wrote {path}", flush=True)
     table = table_one(summary)
-    save_text(table_markdown(table), f"{TABLES_DIR}/table1.md")
-    save_text(table_latex(table), f"{TABLES_DIR}/table1.tex")
-    with atomic_path(f"{TABLES_DIR}/table1.csv") as tmp:
+    save_text(table_markdown(table), grid.TABLE_ONE.format(fmt="md"))
+    save_text(table_latex(table), grid.TABLE_ONE.format(fmt="tex"))
+    with atomic_path(grid.TABLE_ONE.format(fmt="csv")) as tmp:
         table.to_csv(tmp, index=False)
-    record_config(figures, "plot", {"figures": figure_names(config)}, config)
-    print(f"wrote Table I ({len(table)} rows) as {', '.join(TABLE_FORMATS)}", flush=True)
+    record_config(grid.FIGURES_DIR, "plot", {"figures": grid.figure_names(config)}, config)
+    print(f"wrote Table I ({len(table)} rows) as {', '.join(grid.TABLE_FORMATS)}", flush=True)

@@ -6,13 +6,11 @@ truncated, episode (id), plus episode_return (per episode) and the expert's iden
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import torch
 
 from wsrl import grid
-from wsrl.config import env_setting
 from wsrl.io import atomic_path
 from wsrl.nets import Actor
 from wsrl.scripted import scripted_expert
@@ -24,7 +22,8 @@ def expert_policy(config: dict, env_id: str, level: str, spec, device):
     if grid.is_scripted(config, env_id):
         return scripted_expert(env_id), f"scripted:{env_id}"
     path = grid.snapshot_path(env_id, grid.expert_seed(config, env_id), level)
-    actor = Actor(spec.obs_dim, spec.act_dim, config["td3"]["hidden_sizes"], spec.action_low, spec.action_high).to(device)
+    hidden = config["td3"]["hidden_sizes"]
+    actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(device)
     actor.load_state_dict(load_actor_state(path, spec, config, what="expert snapshot"))
 
     @torch.no_grad()
@@ -38,7 +37,7 @@ def run(config: dict, env_id: str, level: str) -> None:
     device = setup_torch(config)
     env, spec = make_training_env(config, env_id)
     policy, expert_name = expert_policy(config, env_id, level, spec, device)
-    episodes = env_setting(config, env_id, "demo_episodes", "demonstrations", "episodes")
+    episodes = grid.env_setting(config, env_id, "demo_episodes", "demonstrations", "episodes")
     noise = config["demonstrations"]["exploration_noise"] * (spec.action_high - spec.action_low) / 2
     seed = config["bc"]["seed"]
     rng = np.random.default_rng([seed, 11])
@@ -58,7 +57,7 @@ def run(config: dict, env_id: str, level: str) -> None:
         returns.append(total)
         if (episode + 1) % max(1, episodes // 10) == 0:
             print(f"rollout {env_id} level {level}: episode {episode + 1}/{episodes}, return {total:.1f}", flush=True)
-    out = Path(grid.DEMOS.format(env=env_id, level=level))
+    out = grid.DEMOS.format(env=env_id, level=level)
     arrays = {
         "obs": np.asarray(fields["obs"], np.float32),
         "action": np.asarray(fields["action"], np.float32),
@@ -73,4 +72,4 @@ def run(config: dict, env_id: str, level: str) -> None:
         with open(tmp, "wb") as handle:  # np.savez would append ".npz" to a bare temp name
             np.savez_compressed(handle, **arrays, expert=np.asarray(expert_name))
     print(f"{episodes} episodes, {len(arrays['reward'])} transitions, mean return {np.mean(returns):.1f}", flush=True)
-    record_config(out.parent, "rollout", {"env": env_id, "level": level}, config)
+    record_config(grid.DEMOS_DIR.format(env=env_id, level=level), "rollout", {"env": env_id, "level": level}, config)

@@ -11,15 +11,13 @@ stage, naming the best return reached.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 from wsrl import grid
-from wsrl.buffer import ReplayBuffer
-from wsrl.config import env_methods, format_number
-from wsrl.evaluation import Evaluator
+from wsrl.grid import format_number
 from wsrl.io import atomic_path, save_parquet, save_torch
-from wsrl.loop import START_STREAM, OffPolicyRun, Phases
-from wsrl.stages.common import StageError, build_agent, make_training_env, max_episode_steps, record_config, setup_torch
+from wsrl.loop import START_STREAM, Phases
+from wsrl.stages.common import (StageError, build_agent, make_training_env, new_off_policy_run, record_config,
+                                setup_torch)
 from wsrl.tables import curve_frame
 
 
@@ -29,11 +27,11 @@ def plan(config: dict, env_id: str, seed: int) -> tuple[list[float], int, int]:
         raise StageError(f"{env_id} has a scripted expert (config.envs.{env_id}.expert.kind); nothing to train")
     expert = config["envs"][env_id]["expert"]
     levels = list(expert["levels"]) if seed == expert["seed"] else []
-    baseline_steps = config["phases"]["total_steps"] if "td3" in env_methods(config, env_id) else 0
+    baseline_steps = config["phases"]["total_steps"] if grid.runs_baseline(config, env_id) else 0
     if not levels and not baseline_steps:
         raise StageError(
             f"seed {seed} of {env_id} is neither the expert seed ({expert['seed']}) nor a baseline run "
-            f"('td3' is not among the env's methods)"
+            f"({grid.baseline_method()!r} is not among the env's methods)"
         )
     budget = max(expert["max_steps"] if levels else 0, baseline_steps)
     return levels, baseline_steps, budget
@@ -42,14 +40,12 @@ def plan(config: dict, env_id: str, seed: int) -> tuple[list[float], int, int]:
 def run(config: dict, env_id: str, seed: int) -> None:
     device = setup_torch(config)
     levels, baseline_steps, budget = plan(config, env_id, seed)
-    out_dir = Path(grid.TD3_DIR.format(env=env_id, seed=seed))
+    key = grid.RunKey.baseline(env_id, seed)
     env, spec = make_training_env(config, env_id)
     agent = build_agent(None, None, spec, config, device, seed)
-    buffer = ReplayBuffer(spec.obs_dim, spec.act_dim, config["td3"]["buffer_size"], device)
     phases = Phases.from_scratch(config["td3"]["random_steps"], budget)
-    evaluator = Evaluator(env_id, seed, config["evaluation"]["episodes"], max_episode_steps(config, env_id))
-    every = config["evaluation"]["every_steps"]
-    train = OffPolicyRun(agent, env, buffer, phases, evaluator, seed, every, label=f"td3 {env_id} seed {seed}")
+    train = new_off_policy_run(config, env_id, seed, agent, env, phases, label=f"td3 {env_id} seed {seed}")
+    buffer, every = train.buffer, train.eval_every
     train.reset_env(START_STREAM)
     print(f"TD3 from scratch on {env_id}, seed {seed}: levels {levels or 'none'}, "
           f"baseline {baseline_steps} steps, budget {budget} steps", flush=True)
@@ -79,8 +75,6 @@ def run(config: dict, env_id: str, seed: int) -> None:
                 f"{env_id} seed {seed}: level(s) {[format_number(lv) for lv in pending]} not reached within "
                 f"config.envs.{env_id}.expert.max_steps = {budget} steps; best evaluation return {best:.1f}"
             )
-    identity = {"env": env_id, "expert_level": grid.NO_LEVEL, "source": "none", "method": "td3",
-                "alpha": math.nan, "seed": seed}
-    save_parquet(curve_frame(train.rows, identity), grid.TD3_CURVE.format(env=env_id, seed=seed))
-    record_config(out_dir, "train-expert", {"env": env_id, "seed": seed}, config)
-    evaluator.close()
+    save_parquet(curve_frame(train.rows, key.identity), key.curve)
+    record_config(key.directory, "train-expert", {"env": env_id, "seed": seed}, config)
+    train.evaluator.close()

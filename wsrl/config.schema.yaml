@@ -34,7 +34,7 @@ properties:
     minItems: 1
     uniqueItems: true
   phases:
-    description: warm-start run phases (protocol.md); steps are environment steps from the run's start
+    description: warm-start run phases (README "The protocol"); steps are environment steps from the run's start
     type: object
     additionalProperties: false
     required: [collection_steps, critic_only_steps, total_steps]
