@@ -3,6 +3,7 @@
     python benchmarks/td3_update.py                 # updates/s: reference vs project vs methods
     python benchmarks/td3_update.py --mode train    # env steps/s of a train-expert run segment
     python benchmarks/td3_update.py --mode profile  # where the project's update spends its time
+    python benchmarks/td3_update.py --mode check    # the divergence check's cost in the loop
 
 Mode `update` times, in one process with 1 torch thread and interleaved repetitions,
   (a) `ReferenceTD3`: a plain eager TD3 update written here the way CleanRL's td3_continuous_action.py
@@ -331,16 +332,49 @@ def bench_train(args) -> None:
           f"{config['evaluation']['every_steps']}) in {elapsed:.1f}s = {args.steps / elapsed:.1f} env steps/s")
 
 
+def bench_check(args) -> None:
+    """The divergence check's cost in the training loop: two identical TD3 runs, one checking the
+    logged losses every step (check_every 1, as the shipped configs do) and one never, advanced
+    side by side in interleaved segments of the same steps."""
+    from wsrl.loop import START_STREAM, Phases
+    from wsrl.stages.common import build_agent, make_training_env, new_off_policy_run, setup_torch
+
+    config = default_config()
+    device = setup_torch(config)
+    runs = {}
+    for name, every in (("check every step", 1), ("no check", 10**12)):
+        env, spec = make_training_env(config, "HalfCheetah-v5")
+        agent = build_agent(None, None, spec, config, device, 0)
+        phases = Phases.from_scratch(1000, 1000 + args.steps)
+        run = new_off_policy_run(config, "HalfCheetah-v5", 0, agent, env, phases, label=name)
+        run.check_every = every
+        run.reset_env(START_STREAM)
+        run.advance(1000)
+        runs[name] = run
+    segment = 250
+    rates: dict[str, list[float]] = {name: [] for name in runs}
+    for until in range(1000 + segment, 1000 + args.steps + 1, segment):
+        for name, run in runs.items():
+            start = time.perf_counter()
+            run.advance(until)
+            rates[name].append(segment / (time.perf_counter() - start))
+    base = statistics.median(rates["no check"])
+    for name, values in rates.items():
+        med = statistics.median(values)
+        print(f"{name:<18s} {med:8.1f} env steps/s (median of {len(values)} segments of {segment})  "
+              f"{med / base:.3f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--mode", choices=["update", "train", "profile"], default="update")
+    parser.add_argument("--mode", choices=["update", "train", "profile", "check"], default="update")
     parser.add_argument("--updates", type=int, default=300, help="updates per timed repetition")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=50)
     parser.add_argument("--steps", type=int, default=10000, help="train mode: env steps with updates")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    {"update": bench_updates, "train": bench_train, "profile": bench_profile}[args.mode](args)
+    {"update": bench_updates, "train": bench_train, "profile": bench_profile, "check": bench_check}[args.mode](args)
 
 
 if __name__ == "__main__":

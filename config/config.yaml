@@ -3,7 +3,7 @@
 # README "Configs" gives its measured wall time; config/paper.yaml is the full grid.
 device: cpu          # or cuda / cuda:N
 torch_threads: 1     # per job; parallelism comes from Snakemake jobs (-j)
-seeds: [0, 1, 2]
+seeds: [0, 1, 2]     # every run's seeds; the runs behind Table I and Fig 11 have 5 (methods.<m>.seeds)
 sources: [bc]        # behavioural policy: bc (cloned actor) and/or expert (the expert's actor)
 
 phases:              # warm-start runs (README "The protocol")
@@ -14,6 +14,10 @@ phases:              # warm-start runs (README "The protocol")
 evaluation:
   every_steps: 5000
   episodes: 10
+
+divergence:          # a run's first non-finite loss or parameter (README "When things go wrong")
+  check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
+  on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
 
 td3:                 # Fujimoto et al. 2018, README "The protocol"
   hidden_sizes: [256, 256]
@@ -54,19 +58,22 @@ envs:
 
 diagnostics:                 # Figs 4-7, 9: extrapolation error of Q_NL and Q_β
   envs: [HalfCheetah-v5]
-  seeds: [0, 1, 2]
+  seeds: [0, 1, 2]     # every run's seeds; the runs behind Table I and Fig 11 have 5 (methods.<m>.seeds)
   noise_samples: 1000        # ε ~ U(0, 1)^d per state
   percentile_states: 1000    # states behind the mean percentile
   histogram_states: 4
   histogram_bins: 40
   checkpoint_steps: [55000, 75000, 100000]
 
-methods:
-  td3: {}
-  ws_td3: {}
+methods:                     # `seeds:` overrides config.seeds for one method
+  td3:
+    seeds: [0, 1, 2, 3, 4]
+  ws_td3:
+    seeds: [0, 1, 2, 3, 4]
   ws_td3_q: {}
   ws_td3_qbuf: {}
   ccl_pqd:
+    seeds: [0, 1, 2, 3, 4]
     alphas: [1.0e-2, 1.0e-4]
     measure_every: 500
     noise_samples: 500
@@ -87,6 +94,7 @@ methods:
   bc_q_penalty:
     alphas: [3.0e-3, 3.0e-1]
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
+    seeds: [0, 1, 2, 3, 4]
     rollout_steps: 2048
     epochs: 10
     minibatch_size: 64

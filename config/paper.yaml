@@ -14,6 +14,10 @@ evaluation:
   every_steps: 5000
   episodes: 10
 
+divergence:          # a run's first non-finite loss or parameter (README "When things go wrong")
+  check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
+  on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
+
 td3:
   hidden_sizes: [256, 256]
   batch_size: 256

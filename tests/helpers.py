@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +24,18 @@ def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.Compl
     if check and result.returncode != 0:
         raise AssertionError(f"{' '.join(command)} failed:\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
     return result
+
+
+def study_copy(study: Path, workdir: Path, *copied: str) -> Path:
+    """A work dir that reads a built study's data/: the `copied` dirs are copies (a test may write
+    there), the others links (read only). The study itself is never written."""
+    (workdir / "data").mkdir(parents=True)
+    for entry in (study / "data").iterdir():
+        if entry.name in copied:
+            shutil.copytree(entry, workdir / "data" / entry.name)
+        else:
+            (workdir / "data" / entry.name).symlink_to(entry)
+    return workdir
 
 
 OBS, ACT = 5, 3

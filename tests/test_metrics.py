@@ -24,14 +24,15 @@ def test_pareto_front_keeps_only_non_dominated_points():
     assert pareto_front(x, y).tolist() == [True, True, False, False, True]
 
 
-def _curve(method, seed, returns, alpha=float("nan")):
+def _curve(method, seed, returns, alpha=float("nan"), diverged_at=None):
     return pd.DataFrame({"env": "E", "expert_level": "1", "source": "bc", "method": method, "alpha": alpha,
-                         "seed": seed, "step": np.arange(len(returns)) * 10, "return_mean": returns})
+                         "seed": seed, "step": np.arange(len(returns)) * 10, "return_mean": returns,
+                         "diverged_at": pd.array([diverged_at] * len(returns), dtype="Int64")})
 
 
 def test_summary_from_hand_built_curves():
     curves = pd.concat([_curve("m", 0, [10.0, 2.0, 8.0, 14.0]), _curve("m", 1, [12.0, 4.0, 10.0, 12.0])])
-    row = summarise(curves).iloc[0]
+    row = summarise(curves, [0, 10, 20, 30]).iloc[0]
     # mean curve m = [11, 3, 9, 13]
     assert row["initial_return"] == 11 and row["min_return"] == 3 and row["max_return"] == 13
     assert row["avg_return"] == pytest.approx(9.0)
@@ -39,3 +40,12 @@ def test_summary_from_hand_built_curves():
     # d pooled over seeds: [-8, 6, 6, -8, 6, 2]; 5% quantile = -8
     assert row["var_95"] == pytest.approx(-8.0) and row["cvar_95"] == pytest.approx(-8.0)
     assert row["n_seeds"] == 2 and row["n_evaluations"] == 4
+    assert row["n_diverged"] == 0 and row["n_evaluations_dropped"] == 0
+
+
+def test_a_diverged_seed_is_counted_not_hidden():
+    """Seed 1 diverged at step 25 (its last evaluation is step 20): the group says so."""
+    curves = pd.concat([_curve("m", 0, [10.0, 2.0, 8.0, 14.0]), _curve("m", 1, [12.0, 4.0, 10.0], diverged_at=25)])
+    row = summarise(curves, [0, 10, 20, 30]).iloc[0]
+    assert row["n_seeds"] == 2 and row["n_diverged"] == 1
+    assert row["n_evaluations"] == 3 and row["n_evaluations_dropped"] == 1  # m over steps 0-20 only

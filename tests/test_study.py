@@ -10,7 +10,7 @@ import pytest
 import torch
 from PIL import Image
 
-from helpers import SMOKE_CONFIG, snakemake
+from helpers import SMOKE_CONFIG, snakemake, study_copy
 
 from wsrl import grid, methods
 from wsrl.grid import env_methods
@@ -24,11 +24,12 @@ CURVE_DTYPES = {
     "alpha": "float64", "seed": "int64", "step": "int64", "phase": "string",
     "return_mean": "float64", "return_std": "float64", "success_rate": "float64",
     "alpha_effective": "float64", "confidence_p": "float64", "actor_grad_norm": "float64",
-    "critic_loss": "float64", "q_action_grad_norm": "float64", "wall_seconds": "float64",
+    "critic_loss": "float64", "q_action_grad_norm": "float64", "wall_seconds": "float64", "diverged_at": "Int64",
 }
 SUMMARY_DTYPES = {
     "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
-    "n_seeds": "int64", "n_evaluations": "int64", "initial_return": "float64", "min_return": "float64",
+    "n_seeds": "int64", "n_diverged": "int64", "n_evaluations": "int64", "n_evaluations_dropped": "int64",
+    "initial_return": "float64", "min_return": "float64",
     "max_return": "float64", "avg_return": "float64", "max_drop": "float64", "max_performance": "float64",
     "var_95": "float64", "var_99": "float64", "var_99.9": "float64",
     "cvar_95": "float64", "cvar_99": "float64", "cvar_99.9": "float64",
@@ -268,18 +269,18 @@ def test_a_fork_from_a_stale_pretraining_is_refused(smoke_study, smoke_config, m
     key = next(k for k in grid.warmstart_runs(smoke_config) if k.pretrain_checkpoint is not None)
     changed = copy.deepcopy(smoke_config)
     changed["td3"]["tau"] = 0.01
-    monkeypatch.chdir(smoke_study)
+    monkeypatch.chdir(study_copy(smoke_study, tmp_path, "runs"))
     with pytest.raises(CheckpointError, match=key.pretrain_checkpoint):
         warmstart(changed, key.env, key.level, key.source, key.method, key.alpha, key.seed)
 
 
-def test_same_config_and_seed_give_the_same_numbers(smoke_study, smoke_config, monkeypatch):
+def test_same_config_and_seed_give_the_same_numbers(smoke_study, smoke_config, monkeypatch, tmp_path):
     """Rerunning a warm-start run reproduces its curve exactly (wall times aside)."""
     from wsrl.stages.warmstart import warmstart
 
     key = next(k for k in grid.warmstart_runs(smoke_config) if k.method == "ccl_pqd")
     before = pd.read_parquet(smoke_study / key.curve)
-    monkeypatch.chdir(smoke_study)
+    monkeypatch.chdir(study_copy(smoke_study, tmp_path, "runs"))
     warmstart(smoke_config, key.env, key.level, key.source, key.method, key.alpha, key.seed)
-    after = pd.read_parquet(smoke_study / key.curve)
+    after = pd.read_parquet(key.curve)
     pd.testing.assert_frame_equal(before.drop(columns="wall_seconds"), after.drop(columns="wall_seconds"))

@@ -8,6 +8,7 @@ import torch
 
 from helpers import ACT, OBS, SPEC, batch, td3_config
 from wsrl.buffer import ReplayBuffer
+from wsrl.io import CheckpointError
 from wsrl.nets import TwinCritic
 from wsrl.td3 import TD3
 
@@ -100,7 +101,7 @@ def test_replay_buffer_keeps_the_latest_transitions_in_order():
 
 
 def test_replay_buffer_rejects_rows_of_another_env():
-    with pytest.raises(ValueError, match="obs 3"):
+    with pytest.raises(CheckpointError, match="obs 3"):
         ReplayBuffer(3, 1, 4).load_state_dict(ReplayBuffer(2, 1, 4).state_dict(), "expert buffer x.pt")
 
 

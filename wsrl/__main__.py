@@ -47,8 +47,8 @@ def check_config(config: dict) -> None:
     print(f"config OK: {len(runs)} warm-start runs, {td3} TD3-from-scratch runs")
 
 
-def check_arguments(config: dict, args: argparse.Namespace) -> None:
-    """Stage arguments must name what the config defines (env, expert level, source, method)."""
+def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
+    """Stage arguments must name what the config defines (env, level, source, method, α, pretraining, seed)."""
     from wsrl import grid
     from wsrl.config import ConfigError
 
@@ -57,16 +57,21 @@ def check_arguments(config: dict, args: argparse.Namespace) -> None:
         return
     if env not in config["envs"]:
         raise ConfigError(f"--env {env}: not in config.envs ({', '.join(config['envs'])})")
+    runs = [key for key in grid.warmstart_runs(config) if key.env == env]
+    method = getattr(args, "method", None)
+    seeds = {"train-expert": grid.td3_seeds(config, env), "diagnose": config["diagnostics"]["seeds"],
+             "pretrain": sorted({key.seed for key in runs if key.pretrain == getattr(args, "pretrain", None)}),
+             "warmstart": grid.method_seeds(config, method) if method in config["methods"] else []}
     checks = (("level", grid.levels(config, env)), ("source", grid.env_sources(config, env)),
-              ("method", grid.env_methods(config, env)))
+              ("method", grid.env_methods(config, env)),
+              ("alpha", grid.alpha_tags(config, method) if method in config["methods"] else []),
+              ("pretrain", sorted({key.pretrain for key in runs if key.pretrain is not None})),
+              ("seed", seeds.get(stage, config["seeds"])))
     for name, allowed in checks:
         value = getattr(args, name, None)
         if value is not None and value not in allowed:
-            raise ConfigError(f"--{name} {value}: {env} is configured with {', '.join(map(str, allowed))}")
-    alpha = getattr(args, "alpha", None)
-    if alpha is not None and alpha not in grid.alpha_tags(config, args.method):
-        tags = ", ".join(grid.alpha_tags(config, args.method))
-        raise ConfigError(f"--alpha {alpha}: {args.method} is configured with {tags}")
+            what = f"{method} is" if name == "alpha" else f"{env} is"
+            raise ConfigError(f"--{name} {value}: {what} configured with {', '.join(map(str, allowed)) or 'none'}")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -86,7 +91,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from wsrl import config as config_module
-    from wsrl.io import CheckpointError
+    from wsrl.io import CheckpointError, OutputError
     from wsrl.stages.common import StageError
 
     _, arguments, target = STAGES[args.stage]
@@ -94,9 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     values = [getattr(args, a.rstrip("?")) for a in arguments]
     try:
         config = config_module.load([Path(p) for p in args.config])
-        check_arguments(config, args)
+        check_arguments(config, args.stage, args)
         getattr(importlib.import_module(module), function)(config, *values)
-    except (config_module.ConfigError, CheckpointError, StageError) as exc:
+    except (config_module.ConfigError, CheckpointError, OutputError, StageError) as exc:
         print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
         return 2
     return 0

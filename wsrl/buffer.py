@@ -11,6 +11,8 @@ from typing import NamedTuple
 import numpy as np
 import torch
 
+from wsrl.io import CheckpointError
+
 
 class Batch(NamedTuple):
     obs: torch.Tensor
@@ -62,7 +64,7 @@ class ReplayBuffer:
     def load_rows(self, rows: torch.Tensor, source: str = "buffer") -> None:
         """Append saved transitions (keeping the most recent if they exceed the capacity)."""
         if rows.dim() != 2 or rows.shape[1] != self.row_dim:
-            raise ValueError(f"{source}: rows of shape {tuple(rows.shape)} do not fit obs {self.obs_dim}, "
+            raise CheckpointError(f"{source}: rows of shape {tuple(rows.shape)} do not fit obs {self.obs_dim}, "
                              f"action {self.act_dim}")
         rows = rows[-self.capacity :].to(self.device)
         for start in range(0, rows.shape[0], 65536):
@@ -79,7 +81,7 @@ class ReplayBuffer:
 
     def load_state_dict(self, state: dict, source: str = "buffer") -> None:
         if (state["obs_dim"], state["act_dim"]) != (self.obs_dim, self.act_dim):
-            raise ValueError(
+            raise CheckpointError(
                 f"{source}: buffer dims (obs {state['obs_dim']}, action {state['act_dim']}) differ from "
                 f"this env's (obs {self.obs_dim}, action {self.act_dim})"
             )

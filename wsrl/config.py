@@ -10,13 +10,14 @@ from __future__ import annotations
 import copy
 import hashlib
 import json
+import math
 from pathlib import Path
 from importlib import resources
 
 import jsonschema
 import yaml
 
-from wsrl.grid import env_methods, env_sources
+from wsrl.grid import REFERENCE_METHOD, env_methods, env_sources, method_seeds
 
 
 class ConfigError(ValueError):
@@ -58,11 +59,14 @@ def schema() -> dict:
     method_props = {}
     for name, method in methods.registry().items():
         props = dict(method.options)
+        optional = {"seeds": {"description": "optional: the seeds this method runs (default: config.seeds)",
+                              "type": "array", "items": {"type": "integer", "minimum": 0}, "minItems": 1,
+                              "uniqueItems": True}}
         if method.alpha is not None:
             props["alphas"] = {
                 "description": method.alpha,
                 "type": "array",
-                "items": {"type": "number"},
+                "items": {"type": "number", **method.alpha_domain},
                 "minItems": 1,
                 "uniqueItems": True,
             }
@@ -71,7 +75,7 @@ def schema() -> dict:
             "description": method.summary,
             "additionalProperties": False,
             "required": sorted(props),
-            "properties": props,
+            "properties": {**props, **optional},
         }
     base["properties"]["methods"]["properties"] = method_props
     base["properties"]["methods"]["additionalProperties"] = False
@@ -110,8 +114,22 @@ def _describe(error: jsonschema.ValidationError) -> str:
     return f"{where}: {error.message}"
 
 
+def _non_finite(value, path=()) -> list[str]:
+    """Keys holding NaN or ±inf (YAML's .nan, .inf): JSON-schema bounds let them through."""
+    if isinstance(value, dict):
+        return [key for k, v in value.items() for key in _non_finite(v, (*path, k))]
+    if isinstance(value, list):
+        return [key for i, v in enumerate(value) for key in _non_finite(v, (*path, i))]
+    if isinstance(value, float) and not math.isfinite(value):
+        return [f"{_key(path)}: must be a finite number (got {value})"]
+    return []
+
+
 def validate(config: dict) -> dict:
     """Raise ConfigError naming the first bad key; return the config unchanged when valid."""
+    non_finite = _non_finite(config)
+    if non_finite:
+        raise ConfigError("invalid config:\n  " + "\n  ".join(non_finite))
     validator = jsonschema.Draft7Validator(schema())
     errors = sorted(validator.iter_errors(config),
                     key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
@@ -147,6 +165,8 @@ def _check_semantics(config: dict) -> None:
                 problems.append(f"{where}.sources[{i}]: {source!r} is not in config.sources")
         if env_cfg["expert"]["kind"] == "scripted":
             for name in env_methods(config, env):
+                if name not in config["methods"]:
+                    continue  # reported above
                 if methods.get(name).needs_expert_critic:
                     problems.append(
                         f"{where}.methods: {name!r} loads the expert's critic or buffer, and this env's "
@@ -172,11 +192,13 @@ def _check_semantics(config: dict) -> None:
             problems.append(f"{where}: {env!r} is not in config.envs")
         elif config["envs"][env]["expert"]["kind"] != "td3":
             problems.append(f"{where}: {env!r} has a scripted expert; the diagnostics need a TD3 expert's critic (Q_β)")
-        elif "ws_td3" not in env_methods(config, env):
-            problems.append(f"{where}: {env!r} does not run ws_td3, whose pretraining gives Q_NL")
+        elif REFERENCE_METHOD not in env_methods(config, env):
+            problems.append(f"{where}: {env!r} does not run {REFERENCE_METHOD}, whose pretraining gives Q_NL")
+    reference_seeds = method_seeds(config, REFERENCE_METHOD) if REFERENCE_METHOD in config["methods"] else []
     for i, seed in enumerate(diagnostics["seeds"]):
-        if seed not in config["seeds"]:
-            problems.append(f"config.diagnostics.seeds[{i}]: seed {seed} is not in config.seeds")
+        if seed not in reference_seeds:
+            problems.append(f"config.diagnostics.seeds[{i}]: seed {seed} is not a seed of {REFERENCE_METHOD} "
+                            f"(config.methods.{REFERENCE_METHOD}.seeds or config.seeds), whose pretraining gives Q_NL")
     if diagnostics["histogram_states"] > diagnostics["percentile_states"]:
         problems.append("config.diagnostics.histogram_states must not exceed config.diagnostics.percentile_states")
     for i, step in enumerate(diagnostics["checkpoint_steps"]):

@@ -6,7 +6,8 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, seeds, sources, phases, evaluation, td3, demonstrations, bc, envs, methods, diagnostics]
+required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, td3, demonstrations, bc, envs, methods,
+           diagnostics]
 definitions:
   positive_int: {type: integer, minimum: 1}
   non_negative_int: {type: integer, minimum: 0}
@@ -49,6 +50,18 @@ properties:
     properties:
       every_steps: {$ref: "#/definitions/positive_int"}
       episodes: {$ref: "#/definitions/positive_int"}
+  divergence:
+    description: what a run does at its first non-finite loss or parameter (README "When things go wrong")
+    type: object
+    additionalProperties: false
+    required: [check_every, on_divergence]
+    properties:
+      check_every:
+        description: env steps between two checks that the logged losses are finite (1 names the exact step)
+        $ref: "#/definitions/positive_int"
+      on_divergence:
+        description: "fail: the job fails naming run, step and quantity; record: the run ends there, its curve has diverged_at"
+        enum: [fail, record]
   td3:
     description: TD3 hyperparameters, shared by experts, the from-scratch baseline and every off-policy method
     type: object

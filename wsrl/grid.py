@@ -9,7 +9,7 @@ where each file lives. All paths are relative to the working directory.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from wsrl import methods, tables
 
@@ -70,8 +70,13 @@ def snapshot_buffer_path(env: str, seed: int, level: str) -> str:
 
 # --- number tags ---------------------------------------------------------------------------------------
 def format_number(value: float) -> str:
-    """Compact, reversible tag for a level or α in paths: 4000 -> '4000', 1e-4 -> '0.0001'."""
-    return f"{value:g}"
+    """Exact, reversible tag for a level or α in paths: 4000 -> '4000', 1e-4 -> '0.0001'.
+
+    Six significant digits when they give the value back exactly, else every digit
+    (0.0100000001 stays apart from 0.01), so two values never share a path.
+    """
+    short = f"{value:g}"
+    return short if float(short) == value else repr(float(value))
 
 
 def parse_alpha(tag: str) -> float | None:
@@ -123,9 +128,17 @@ def alpha_tags(config: dict, method: str) -> list[str]:
     return [format_number(a) for a in config["methods"][method]["alphas"]]
 
 
+GRID_KEYS = ("alphas", "seeds")  # what a method entry says about the grid, not about the method
+
+
 def method_options(config: dict, method: str) -> dict:
-    """A method's configured options without its α grid (a run's α is its own)."""
-    return {k: v for k, v in config["methods"].get(method, {}).items() if k != "alphas"}
+    """A method's configured options without its grid keys (a run's α and seed are its own)."""
+    return {k: v for k, v in config["methods"].get(method, {}).items() if k not in GRID_KEYS}
+
+
+def method_seeds(config: dict, method: str) -> list[int]:
+    """The seeds a method runs: its own `seeds` when configured, else the study's."""
+    return list(config["methods"][method].get("seeds", config["seeds"]))
 
 
 def baseline_method() -> str:
@@ -143,10 +156,24 @@ def td3_seeds(config: dict, env: str) -> list[int]:
     """Seeds of the TD3-from-scratch runs of an env: the baseline's seeds and the expert's seed."""
     if is_scripted(config, env):
         return []
-    seeds = set(config["seeds"]) if runs_baseline(config, env) else set()
+    seeds = set(method_seeds(config, baseline_method())) if runs_baseline(config, env) else set()
     if any(not methods.get(m).from_scratch for m in env_methods(config, env)):
         seeds.add(expert_seed(config, env))
     return sorted(seeds)
+
+
+class TD3Plan(NamedTuple):
+    levels: list[float]  # expert levels this run snapshots (the expert seed's run only)
+    baseline_steps: int  # steps the from-scratch baseline needs (0 when the env does not run it)
+    budget: int  # steps at most
+
+
+def td3_plan(config: dict, env: str, seed: int) -> TD3Plan:
+    """What the TD3-from-scratch run of (env, seed) does: snapshot levels, then run the baseline's length."""
+    expert = config["envs"][env]["expert"]
+    levels = list(expert["levels"]) if expert["kind"] == "td3" and seed == expert["seed"] else []
+    baseline_steps = config["phases"]["total_steps"] if runs_baseline(config, env) else 0
+    return TD3Plan(levels, baseline_steps, max(expert["max_steps"] if levels else 0, baseline_steps))
 
 
 # --- runs ------------------------------------------------------------------------------------------------
@@ -211,7 +238,7 @@ def warmstart_runs(config: dict) -> list[RunKey]:
             for level in levels(config, env):
                 for source in env_sources(config, env):
                     for alpha in alpha_tags(config, method):
-                        for seed in config["seeds"]:
+                        for seed in method_seeds(config, method):
                             runs.append(RunKey(env, level, source, method, alpha, seed))
     return runs
 
@@ -219,7 +246,7 @@ def warmstart_runs(config: dict) -> list[RunKey]:
 def baseline_runs(config: dict) -> list[RunKey]:
     """The TD3-from-scratch baseline's runs (the expert-training runs of the configured seeds)."""
     return [RunKey.baseline(env, seed) for env in config["envs"] if runs_baseline(config, env)
-            for seed in config["seeds"]]
+            for seed in method_seeds(config, baseline_method())]
 
 
 def study_runs(config: dict, env: str | None = None) -> list[RunKey]:
@@ -343,7 +370,13 @@ def diagnostics_result_paths() -> list[str]:
     return [DIAGNOSTICS_TABLE.format(table=name) for name in DIAGNOSTIC_TABLES]
 
 
+def run_checkpoint_paths(config: dict) -> list[str]:
+    """Every warm-start run's analysis checkpoints (targets: a changed checkpoint_steps reruns the runs)."""
+    steps = config["diagnostics"]["checkpoint_steps"]
+    return [key.checkpoint(step) for key in warmstart_runs(config) for step in steps]
+
+
 def all_targets(config: dict) -> list[str]:
     """What `snakemake` builds by default: every table and figure of the study."""
     return [CURVES, SUMMARY, *figure_paths(config), *table_paths(), *diagnostic_figure_paths(config),
-            *diagnostics_result_paths()]
+            *diagnostics_result_paths(), *run_checkpoint_paths(config)]

@@ -1,43 +1,82 @@
-"""Atomic output writing and checked checkpoint loading.
+"""Atomic output writing, checksummed checkpoints and checked loading.
 
 Every stage writes through these helpers, so a crashed job never leaves a half-written
-file under its final name (Snakemake would otherwise take it as done).
+file under its final name (Snakemake would otherwise take it as done), a write that fails
+names the file and the reason (an unwritable directory, a full disk), and a checkpoint whose
+bytes changed after it was written is refused on load.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
 import json
+import math
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
-from collections.abc import Iterator
 
+import numpy as np
 import yaml
+
+# Every torch checkpoint carries the SHA-256 of its content under this key (see content_digest).
+CHECKSUM_KEY = "content_sha256"
 
 
 class CheckpointError(RuntimeError):
-    """A checkpoint or input artifact is missing, unreadable, or lacks an expected entry."""
+    """A checkpoint or input artifact is missing, unreadable, corrupt, or lacks an expected entry."""
+
+
+class OutputError(RuntimeError):
+    """An output cannot be written (unwritable directory, full disk); the message names the path."""
+
+
+def _write_error(path: Path, exc: BaseException) -> OutputError:
+    parent = path.parent
+    code = getattr(exc, "errno", None)
+    if code in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return OutputError(f"cannot write {path}: directory {parent} is not writable ({os.strerror(code)})")
+    try:
+        free = shutil.disk_usage(parent).free
+    except OSError:
+        free = None
+    # torch reports a full disk as a generic write failure ("file write failed", "iostream error").
+    if code in (errno.ENOSPC, errno.EDQUOT) or (free is not None and free < 1 << 20):
+        room = f"{free / 1e6:.1f} MB" if free is not None else "unknown room"
+        return OutputError(f"cannot write {path}: no space left on device ({room} free in {parent})")
+    return OutputError(f"cannot write {path}: {type(exc).__name__}: {exc}")
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Path]:
-    """Yield a temporary sibling of `path`; rename it onto `path` only if the block succeeds."""
+    """Yield a temporary sibling of `path`; rename it onto `path` only if the block succeeds.
+
+    The block's own errors pass through unchanged; failing to create the temporary sibling
+    or to rename it raises OutputError naming `path`.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if directory:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
-    else:
-        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        tmp = Path(name)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if directory:
+            tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+        else:
+            fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            os.close(fd)
+            tmp = Path(name)
+    except OSError as exc:
+        raise _write_error(path, exc) from exc
     try:
         yield tmp
-        if directory and path.exists():
-            shutil.rmtree(path)
-        os.replace(tmp, path)
+        try:
+            if directory and path.exists():
+                shutil.rmtree(path)
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise _write_error(path, exc) from exc
     except BaseException:
         if tmp.is_dir():
             shutil.rmtree(tmp, ignore_errors=True)
@@ -46,15 +85,70 @@ def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Pa
         raise
 
 
-def save_torch(obj: Any, path: str | os.PathLike) -> None:
+@contextlib.contextmanager
+def writing(path: str | os.PathLike) -> Iterator[Path]:
+    """atomic_path for a block that only writes: any failure of the write becomes an OutputError."""
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        try:
+            yield tmp
+        except (OSError, RuntimeError) as exc:  # measured before the temp file is removed
+            raise _write_error(path, exc) from exc
+
+
+# --- checksums -----------------------------------------------------------------------------------------
+def _feed(digest, obj: Any) -> None:
     import torch
 
-    with atomic_path(path) as tmp:
-        torch.save(obj, tmp)
+    if isinstance(obj, torch.Tensor):
+        tensor = obj.detach().cpu().contiguous()
+        digest.update(f"T{tensor.dtype}{tuple(tensor.shape)}".encode())
+        digest.update(tensor.reshape(-1).view(torch.uint8).numpy())
+    elif isinstance(obj, np.ndarray):
+        digest.update(f"A{obj.dtype}{obj.shape}".encode())
+        digest.update(np.ascontiguousarray(obj).view(np.uint8))
+    elif isinstance(obj, dict):
+        digest.update(f"D{len(obj)}".encode())
+        for key in sorted(obj, key=repr):
+            _feed(digest, key)
+            _feed(digest, obj[key])
+    elif isinstance(obj, (list, tuple)):
+        digest.update(f"L{len(obj)}".encode())
+        for item in obj:
+            _feed(digest, item)
+    else:  # str, int, float, bool, None, numpy scalars
+        digest.update(f"{type(obj).__name__}:{obj!r};".encode())
+
+
+def content_digest(obj: Any) -> str:
+    """SHA-256 of a checkpoint's content: every tensor's bytes, dtype and shape, every value, every key."""
+    digest = hashlib.sha256()
+    _feed(digest, obj)
+    return digest.hexdigest()
+
+
+# --- torch checkpoints ------------------------------------------------------------------------------------
+def save_torch(obj: dict, path: str | os.PathLike) -> None:
+    """Write a checkpoint dict with the checksum of its content."""
+    import torch
+
+    with writing(path) as tmp:
+        torch.save({**obj, CHECKSUM_KEY: content_digest(obj)}, tmp)
+
+
+def _lookup(obj: dict, dotted: str):
+    for part in dotted.split("."):
+        if not isinstance(obj, dict) or part not in obj:
+            raise KeyError(dotted)
+        obj = obj[part]
+    return obj
 
 
 def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: str = "checkpoint") -> dict:
-    """Load a torch checkpoint dict, naming the file in every failure."""
+    """Load a checkpoint dict, verify its checksum and its `required` entries ("a.b" is a nested key).
+
+    Every failure names the file.
+    """
     import torch
 
     path = Path(path)
@@ -66,14 +160,26 @@ def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: st
         raise CheckpointError(f"{what} {path} is unreadable ({type(exc).__name__}: {exc})") from exc
     if not isinstance(obj, dict):
         raise CheckpointError(f"{what} {path} does not hold a dict (got {type(obj).__name__})")
-    missing = [key for key in required if key not in obj]
+    stored = obj.pop(CHECKSUM_KEY, None)
+    if stored is None:
+        raise CheckpointError(f"{what} {path} carries no checksum (written by an older wsrl); rebuild it")
+    if content_digest(obj) != stored:
+        raise CheckpointError(f"{what} {path} is corrupt: its content does not match the checksum written with it; "
+                              f"delete it and rebuild")
+    missing = []
+    for key in required:
+        try:
+            _lookup(obj, key)
+        except KeyError:
+            missing.append(key)
     if missing:
         raise CheckpointError(f"{what} {path} lacks {missing}; it was written by another stage or version")
     return obj
 
 
+# --- tables and text ---------------------------------------------------------------------------------------
 def save_parquet(frame, path: str | os.PathLike) -> None:
-    with atomic_path(path) as tmp:
+    with writing(path) as tmp:
         frame.to_parquet(tmp, index=False)
 
 
@@ -89,16 +195,27 @@ def load_parquet(path: str | os.PathLike, what: str = "table"):
         raise CheckpointError(f"{what} {path} is unreadable ({type(exc).__name__}: {exc})") from exc
 
 
+def _json_safe(obj: Any) -> Any:
+    """NaN and ±inf become null: JSON has no such numbers (a bare NaN is not valid JSON)."""
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
 def save_json(obj: Any, path: str | os.PathLike) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=True) + "\n")
+    with writing(path) as tmp:
+        tmp.write_text(json.dumps(_json_safe(obj), indent=2, sort_keys=True, allow_nan=False) + "\n")
 
 
 def save_yaml(obj: Any, path: str | os.PathLike) -> None:
-    with atomic_path(path) as tmp:
+    with writing(path) as tmp:
         tmp.write_text(yaml.safe_dump(obj, sort_keys=False))
 
 
 def save_text(text: str, path: str | os.PathLike) -> None:
-    with atomic_path(path) as tmp:
+    with writing(path) as tmp:
         tmp.write_text(text)

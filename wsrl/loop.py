@@ -20,8 +20,10 @@ import numpy as np
 import torch
 
 from wsrl.buffer import ReplayBuffer
+from wsrl.divergence import Diverged, non_finite_parameter
 from wsrl.envs import training_seed
 from wsrl.evaluation import Evaluator, evaluation_row
+from wsrl.io import CheckpointError
 from wsrl.td3 import TD3
 
 
@@ -68,9 +70,10 @@ class OffPolicyRun:
     """One run's mutable state between environment steps; `advance` moves it forward."""
 
     def __init__(self, agent: TD3, env, buffer: ReplayBuffer, phases: Phases, evaluator: Evaluator,
-                 run_seed: int, eval_every: int, label: str = "run"):
+                 run_seed: int, eval_every: int, label: str = "run", check_every: int = 1):
         self.agent, self.env, self.buffer, self.phases = agent, env, buffer, phases
         self.evaluator, self.eval_every, self.label = evaluator, eval_every, label
+        self.check_every = check_every  # env steps between two checks that the losses are finite
         self.run_seed = run_seed
         self.rng = np.random.default_rng([run_seed, 7])  # exploration noise and random actions
         # Batches of the evaluation-time probe (‖∇_a Q‖), apart from the training stream.
@@ -98,7 +101,10 @@ class OffPolicyRun:
 
     # --- the loop ---------------------------------------------------------------------------------
     def advance(self, until: int, on_eval: Callable[[dict], None] | None = None) -> None:
-        """Step the env and update the agent until `until` steps are done (evaluating on schedule)."""
+        """Step the env and update the agent until `until` steps are done (evaluating on schedule).
+
+        Raises Diverged at the first check that finds a non-finite loss or parameter.
+        """
         if self.step == 0 and not self.rows:
             self._evaluate(on_eval)
         batch_size = self.agent.hp.batch_size
@@ -117,10 +123,21 @@ class OffPolicyRun:
                 batch = self.buffer.sample(batch_size, self.agent.generator)
                 self.agent.update(batch, update_policy=phase == POLICY)
             self.step += 1
+            if phase != COLLECTION and self.step % self.check_every == 0:
+                self._check_losses()
             if self.step % self.eval_every == 0:
                 self._evaluate(on_eval)
 
+    def _check_losses(self) -> None:
+        quantity = self.agent.log.non_finite()
+        if quantity is not None:
+            raise Diverged(self.label, self.step, quantity, self.rows)
+
     def _evaluate(self, on_eval) -> None:
+        parameter = non_finite_parameter({"actor": self.agent.actor, "critic": self.agent.critic})
+        if parameter is not None:
+            raise Diverged(self.label, self.step, parameter, self.rows)
+        self._check_losses()
         result = self.evaluator(self.agent.act_batch)
         row = evaluation_row(self.step, self.phases.phase_after(self.step), result, self.agent.log.pop(),
                              wall_seconds=self.elapsed_before + time.perf_counter() - self.started,
@@ -163,6 +180,14 @@ class OffPolicyRun:
         }
 
     def load_state_dict(self, state: dict, source: str) -> None:
+        """Restore a saved run; a state that lacks or mismatches an entry raises CheckpointError naming `source`."""
+        try:
+            self._load_state_dict(state, source)
+        except (KeyError, ValueError, RuntimeError) as exc:
+            raise CheckpointError(f"{source}: the saved run state does not fit this run "
+                                  f"({type(exc).__name__}: {exc})") from exc
+
+    def _load_state_dict(self, state: dict, source: str) -> None:
         self.step = state["step"]
         self.rows = list(state["rows"])
         self.rng.bit_generator.state = state["rng"]

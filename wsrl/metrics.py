@@ -44,7 +44,12 @@ def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def mean_curve(group: pd.DataFrame) -> pd.Series:
-    """m_t: the across-seed mean return at each evaluation step every seed has."""
+    """m_t: the across-seed mean return at each evaluation step every seed has.
+
+    Steps some seed lacks (a run that diverged ends early) are left out of m_t; `summarise`
+    counts the scheduled evaluations m_t lacks (n_evaluations_dropped) and the runs that
+    diverged (n_diverged).
+    """
     table = group.pivot_table(index="step", columns="seed", values="return_mean", aggfunc="first")
     return table.dropna().mean(axis=1).sort_index()
 
@@ -55,17 +60,25 @@ def run_differences(group: pd.DataFrame) -> np.ndarray:
     return np.concatenate(parts) if parts else np.array([])
 
 
-def summarise(curves: pd.DataFrame) -> pd.DataFrame:
+def evaluation_steps(config: dict) -> list[int]:
+    """The evaluation schedule of every run of the study: step 0, then every `every_steps` to total_steps."""
+    return list(range(0, config["phases"]["total_steps"] + 1, config["evaluation"]["every_steps"]))
+
+
+def summarise(curves: pd.DataFrame, scheduled_steps: list[int]) -> pd.DataFrame:
+    """One row per group (GROUP): the metrics of its across-seed mean curve, and what it lacks."""
     rows = []
     for keys, group in curves.groupby(GROUP, dropna=False, sort=True, observed=True):
         m = mean_curve(group)
         if m.empty:
-            continue
+            raise ValueError(f"runs of {dict(zip(GROUP, keys))} share no evaluation step")
         d = run_differences(group)
         row = dict(zip(GROUP, keys))
         row.update(
             n_seeds=group["seed"].nunique(),
+            n_diverged=int(group.groupby("seed")["diverged_at"].first().notna().sum()),
             n_evaluations=len(m),
+            n_evaluations_dropped=len(set(scheduled_steps) - set(m.index)),
             initial_return=m.iloc[0],
             min_return=m.min(),
             max_return=m.max(),

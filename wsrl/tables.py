@@ -27,7 +27,11 @@ EVALUATION = {
     "wall_seconds": "float64",  # wall time of the run (including its forked pretraining)
 }
 
-CURVE = {**RUN_IDENTITY, **EVALUATION}
+RUN_STATUS = {
+    "diverged_at": "Int64",  # the step at which the run diverged (a non-finite loss or parameter); NA if it did not
+}
+
+CURVE = {**RUN_IDENTITY, **EVALUATION, **RUN_STATUS}
 
 QUANTILES = (95.0, 99.0, 99.9)
 
@@ -38,7 +42,9 @@ SUMMARY = {
     "method": "string",
     "alpha": "float64",
     "n_seeds": "int64",
-    "n_evaluations": "int64",  # evaluations of the across-seed mean curve
+    "n_diverged": "int64",  # runs of the group that diverged (diverged_at set): they end early
+    "n_evaluations": "int64",  # evaluations of the across-seed mean curve (steps every seed has)
+    "n_evaluations_dropped": "int64",  # scheduled evaluations m_t lacks (some seed diverged before them)
     "initial_return": "float64",  # m_0, the mean curve at step 0
     "min_return": "float64",
     "max_return": "float64",
@@ -80,5 +86,5 @@ def typed_frame(rows: list[dict] | pd.DataFrame, schema: dict[str, str]) -> pd.D
     return frame[list(schema)].astype(schema)
 
 
-def curve_frame(rows: list[dict], identity: dict) -> pd.DataFrame:
-    return typed_frame([{**identity, **row} for row in rows], CURVE)
+def curve_frame(rows: list[dict], identity: dict, diverged_at: int | None = None) -> pd.DataFrame:
+    return typed_frame([{**identity, **row, "diverged_at": diverged_at} for row in rows], CURVE)

@@ -21,6 +21,7 @@ import torch
 
 from wsrl.buffer import Batch
 from wsrl.envs import EnvSpec
+from wsrl.io import CheckpointError
 from wsrl.nets import Actor, TwinCritic
 
 
@@ -58,6 +59,13 @@ class RunningMeans:
         else:
             self._sums[name] = value.clone()
         self._counts[name] = self._counts.get(name, 0) + 1
+
+    def non_finite(self) -> str | None:
+        """The first logged quantity that had a non-finite value since the last pop, or None."""
+        for name, total in self._sums.items():
+            if not bool(torch.isfinite(total)):
+                return name
+        return None
 
     def pop(self) -> dict[str, float]:
         means = {name: float(total) / self._counts[name] for name, total in self._sums.items()}
@@ -185,7 +193,7 @@ class TD3:
         # (a fork from a shared TD3 pretraining has none, and keeps them as initialised).
         missing = [name for name in (*TD3.state_attributes, "critic_updates", "generator") if name not in state]
         if missing:
-            raise ValueError(f"{source} lacks agent state {missing}")
+            raise CheckpointError(f"{source} lacks agent state {missing}")
         for name in self.state_attributes:
             if name in state:
                 getattr(self, name).load_state_dict(state[name])

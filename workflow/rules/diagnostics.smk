@@ -12,7 +12,7 @@ rule diagnose:
         expand(grid.DIAGNOSE_TABLE, table=grid.DIAGNOSTIC_TABLES, allow_missing=True),
         config=grid.recorded_config(grid.DIAGNOSE_DIR),
     params:
-        settings=settings.diagnose(STUDY),
+        settings=lambda w: settings.diagnose(STUDY, w.env),
     threads: TRAIN_THREADS
     log:
         log_file("diagnose/{env}/{level}/{source}/seed{seed}"),

@@ -8,7 +8,7 @@ rule train_expert:
         snapshots=directory(grid.TD3_SNAPSHOTS),
         config=grid.recorded_config(grid.TD3_DIR),
     params:
-        settings=lambda w: settings.train_expert(STUDY, w.env),
+        settings=lambda w: settings.train_expert(STUDY, w.env, int(w.seed)),
     threads: TRAIN_THREADS
     log:
         log_file("train_expert/{env}/seed{seed}"),

@@ -30,7 +30,7 @@ rule warmstart:
         checkpoints=expand(grid.RUN_CHECKPOINT, step=STUDY["diagnostics"]["checkpoint_steps"], allow_missing=True),
         config=grid.recorded_config(grid.RUN_DIR),
     params:
-        settings=lambda w: settings.warmstart(STUDY, w.env, w.method),
+        settings=lambda w: settings.warmstart(STUDY, run_key(w)),
     threads: TRAIN_THREADS
     log:
         log_file("warmstart/{env}/{level}/{source}/{method}/{alpha}/seed{seed}"),

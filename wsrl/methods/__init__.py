@@ -28,6 +28,8 @@ class Method:
     loads: tuple[str, ...] = (ACTOR,)
     # Meaning of the method's α grid; None when the method has no α.
     alpha: str | None = None
+    # The values α may take, as JSON-schema bounds of a number (checked before any job starts).
+    alpha_domain: dict = field(default_factory=dict)
     # JSON-schema properties of the method's own options (all required in the config).
     options: dict = field(default_factory=dict)
     # True when the method changes the critic's update (or the collection policy) before the

@@ -29,4 +29,5 @@ METHOD = Method(
     agent=BCPolicyPenalty,
     loads=(ACTOR,),
     alpha="weight of the Q term; 1 - α weighs the MSE to buffer actions (authors: 1e-4, 1e-2, 0.1, 0.5)",
+    alpha_domain={"minimum": 0, "maximum": 1},  # a convex combination of the two losses
 )

@@ -41,4 +41,5 @@ METHOD = Method(
     agent=BCQPenalty,
     loads=(ACTOR,),
     alpha="weight of the behaviour distance in the target (authors: 3e-9, 3e-8, ..., 3e-1)",
+    alpha_domain={"minimum": 0},  # a penalty: α = 0 is TD3
 )

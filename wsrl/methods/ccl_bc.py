@@ -24,5 +24,6 @@ METHOD = Method(
     agent=CCLBC,
     loads=(ACTOR,),
     alpha="α_start of the confidence schedule (as ccl_pqd)",
+    alpha_domain={"exclusiveMinimum": 0, "maximum": 1},  # log10 α_start; α = 1 is TD3
     options=OPTIONS,
 )

@@ -44,5 +44,6 @@ METHOD = Method(
     agent=CCLPQD,
     loads=(ACTOR,),
     alpha="α_start of the confidence schedule (authors: 1e-2, 1e-3, 1e-4)",
+    alpha_domain={"exclusiveMinimum": 0, "maximum": 1},  # log10 α_start; α = 1 is TD3
     options=OPTIONS,
 )

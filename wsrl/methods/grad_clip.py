@@ -27,4 +27,5 @@ METHOD = Method(
     agent=GradClip,
     loads=(ACTOR,),
     alpha="clipping threshold on the actor's total gradient norm (authors: 3e-9, 3e-8, 3e-6, 3e-3)",
+    alpha_domain={"exclusiveMinimum": 0},  # a norm threshold
 )

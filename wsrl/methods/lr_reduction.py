@@ -17,4 +17,5 @@ METHOD = Method(
     agent=LRReduction,
     loads=(ACTOR,),
     alpha="the actor's learning rate (authors: 3e-7, 3e-6, 3e-5, 3e-4)",
+    alpha_domain={"exclusiveMinimum": 0},  # a learning rate
 )

@@ -53,5 +53,6 @@ METHOD = Method(
     agent=Perturbation,
     loads=(ACTOR,),
     alpha="bound of the perturbation, in units of max_action (authors: 0.01, 0.1, 0.2, 0.25, 1)",
+    alpha_domain={"minimum": 0},  # a bound: α = 0 is the frozen behavioural policy
     changes_pretraining=True,
 )

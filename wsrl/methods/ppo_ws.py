@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from wsrl.divergence import Diverged, non_finite_parameter
 from wsrl.envs import training_seed
 from wsrl.evaluation import Evaluator, evaluation_row
 from wsrl.loop import COLLECTION, POLICY, START_STREAM, Phases
@@ -132,6 +133,9 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
     rows, started = [], time.perf_counter()
 
     def evaluate(step: int) -> None:
+        parameter = non_finite_parameter({"policy": agent.policy, "value": agent.value})
+        if parameter is not None:
+            raise Diverged(label, step, parameter, rows)
         rows.append(evaluation_row(step, phases.phase_after(step), evaluator(agent.act_batch), agent.log.pop(),
                                    wall_seconds=time.perf_counter() - started))
         print(f"[{label}] step {step:>8d}/{phases.total} {rows[-1]['phase']:<11s} eval {rows[-1]['return_mean']:10.1f} "
@@ -175,6 +179,9 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
         phase = phases.phase(step - 1)
         if phase != COLLECTION:  # the same phases as the off-policy runs: value-only, then PPO
             agent.update(rollout, train_policy=phase == POLICY, generator=generator)
+            quantity = agent.log.non_finite()
+            if quantity is not None:
+                raise Diverged(label, step, quantity, rows)
     evaluator.close()
     return rows
 

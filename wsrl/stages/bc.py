@@ -79,7 +79,7 @@ def run(config: dict, env_id: str, level: str) -> None:
                grid.BC_ACTOR.format(env=env_id, level=level))
     save_json({"env": env_id, "level": level, "steps": steps, "train_mse": full_mse,
                "return_mean": result.return_mean, "return_std": result.return_std,
-               "success_rate": None if np.isnan(result.success_rate) else result.success_rate,
+               "success_rate": result.success_rate,  # NaN (no success signal) is written as null
                "demonstration_return_mean": float(demos["episode_return"].mean()),
                "transitions": int(obs.shape[0])},
               grid.BC_REPORT.format(env=env_id, level=level))

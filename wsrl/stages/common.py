@@ -9,10 +9,12 @@ import torch
 
 from wsrl import grid, methods
 from wsrl.buffer import ReplayBuffer
+from wsrl.divergence import Diverged
 from wsrl.envs import EnvSpec, env_spec, make_env
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_yaml
 from wsrl.loop import OffPolicyRun, Phases
+from wsrl.nets import Actor
 from wsrl.td3 import TD3, TD3Config
 
 
@@ -47,7 +49,16 @@ def new_off_policy_run(config: dict, env_id: str, seed: int, agent: TD3, env, ph
     """A run of `agent` from step 0: an empty buffer of td3.buffer_size, the run's evaluator."""
     buffer = ReplayBuffer(agent.spec.obs_dim, agent.spec.act_dim, config["td3"]["buffer_size"], agent.device)
     return OffPolicyRun(agent, env, buffer, phases, Evaluator.for_run(config, env_id, seed), seed,
-                        config["evaluation"]["every_steps"], label=label)
+                        config["evaluation"]["every_steps"], label=label,
+                        check_every=config["divergence"]["check_every"])
+
+
+def handle_divergence(config: dict, diverged: Diverged) -> int:
+    """Fail the job (on_divergence: fail), or return the step at which the run diverged (record)."""
+    if config["divergence"]["on_divergence"] == "fail":
+        raise StageError(f"{diverged} (config.divergence.on_divergence: fail)") from diverged
+    print(f"{diverged}; recorded as diverged (config.divergence.on_divergence: record)", flush=True)
+    return diverged.step
 
 
 def record_config(directory: str | Path, stage: str, arguments: dict, config: dict) -> None:
@@ -82,6 +93,11 @@ def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str) -
             f"{what} {path} has (obs, action, hidden) = {found}, but this run needs {expected}; "
             f"rebuild it with the current config"
         )
+    try:  # the weights fit the network they are for
+        Actor(spec.obs_dim, spec.act_dim, list(config["td3"]["hidden_sizes"]), spec.action_low,
+              spec.action_high).load_state_dict(ckpt["actor"])
+    except (RuntimeError, TypeError, AttributeError) as exc:
+        raise CheckpointError(f"{what} {path}: its actor weights do not fit the actor network ({exc})") from exc
     return ckpt["actor"]
 
 

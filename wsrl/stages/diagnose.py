@@ -102,9 +102,10 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
     diagnosed = grid.DiagnosedRun(env_id, level, source, seed)
     generator = torch.Generator().manual_seed(seed)
 
-    pretrain = load_torch(diagnosed.pretrain_checkpoint, required=("run",), what="pretraining checkpoint")["run"]
+    pretrain = load_torch(diagnosed.pretrain_checkpoint, required=("run.agent.critic", "run.buffer.rows", "run.rows"),
+                          what="pretraining checkpoint")["run"]
     snapshot_path = grid.snapshot_path(env_id, grid.expert_seed(config, env_id), level)
-    expert = load_torch(snapshot_path, required=("agent",), what="expert snapshot")["agent"]
+    expert = load_torch(snapshot_path, required=("agent.critic",), what="expert snapshot")["agent"]
     critics = {}
     for name, state in (("Q_NL", pretrain["agent"]["critic"]), ("Q_beta", expert["critic"])):
         critics[name] = TwinCritic(spec.obs_dim, spec.act_dim, hidden)

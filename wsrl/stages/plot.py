@@ -12,12 +12,13 @@ from pathlib import Path
 
 import matplotlib.lines
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
 import seaborn as sns
 
 from wsrl import grid
 from wsrl.figures import STEPS, save_figure
-from wsrl.io import atomic_path, load_parquet, save_text
+from wsrl.io import load_parquet, save_text, writing
 from wsrl.metrics import pareto_front
 from wsrl.stages.common import record_config
 
@@ -95,7 +96,11 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     markers = dict(zip(names, "osD^vPX*<>hp" * 2))  # shape as well as colour: many methods share a panel
     for ax, panel in zip(axes.flat, panels):
         points = runs[runs["panel"] == panel].reset_index(drop=True)
-        on_front = pareto_front(points["max_drop"], points["max_performance"])
+        # A group with a diverged run is summarised over the steps every seed has (a prefix of the
+        # run): it is drawn, crossed out, and kept off the front.
+        complete = (points["n_diverged"] == 0).to_numpy()
+        on_front = np.zeros(len(points), dtype=bool)
+        on_front[complete] = pareto_front(points.loc[complete, "max_drop"], points.loc[complete, "max_performance"])
         front = points[on_front].sort_values("max_drop")
         # The boundary of the region the front dominates: flat up to each point, then down.
         ax.step(front["max_drop"], front["max_performance"], where="pre", color="0.6", lw=1.2, zorder=1)
@@ -105,8 +110,12 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
         for method, group in points.groupby("method"):
             ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], marker=markers[method],
                        label=method, zorder=2, edgecolor="black", linewidth=0.4, s=40)
+        diverged = points[~complete]
+        ax.scatter(diverged["max_drop"], diverged["max_performance"], marker="x", color="red", s=70, zorder=3)
         for row, is_front in zip(points.itertuples(), on_front):
             text = "" if math.isnan(row.alpha) else f"{row.alpha:g}"
+            if row.n_diverged:
+                text += f" (diverged {row.n_diverged}/{row.n_seeds})"
             ax.annotate(text, (row.max_drop, row.max_performance), fontsize=6, xytext=(3, 3),
                         textcoords="offset points", weight="bold" if is_front else "normal")
         ax.set_title(panel, size=8)
@@ -115,6 +124,9 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     handles = [matplotlib.lines.Line2D([], [], color="0.6", lw=1.2, label="Pareto front")]
+    if (runs["n_diverged"] > 0).any():
+        handles.append(matplotlib.lines.Line2D([], [], marker="x", ls="", color="red",
+                                               label="some seed diverged (off the front)"))
     if not scratch.empty:
         handles.append(matplotlib.lines.Line2D([], [], color="black", ls=":", lw=1, label="td3 from scratch: max m"))
     handles += [matplotlib.lines.Line2D([], [], marker=markers[m], ls="", color=c, markeredgecolor="black",
@@ -131,7 +143,10 @@ TABLE_COLUMNS = {
     "min_return": "Min", "max_return": "Max", "avg_return": "Avg",
     "var_95": "VaR (95)", "var_99": "VaR (99)", "var_99.9": "VaR (99.9)",
     "cvar_95": "CVaR (95)", "cvar_99": "CVaR (99)", "cvar_99.9": "CVaR (99.9)", "n_seeds": "Seeds",
+    "n_diverged": "Diverged",
 }
+DIVERGED_NOTE = ("Diverged: runs of the row that diverged (a non-finite loss or parameter); such a row's values "
+                 "are over the evaluation steps every seed has.")
 
 
 def table_one(summary: pd.DataFrame) -> pd.DataFrame:
@@ -155,6 +170,8 @@ def table_markdown(table: pd.DataFrame) -> str:
     for row in table.itertuples(index=False):
         cells = [_alpha_cell(v) if c == "α" else _cell(v) for c, v in zip(table.columns, row)]
         lines.append("| " + " | ".join(cells) + " |")
+    if (table["Diverged"] > 0).any():
+        lines += ["", DIVERGED_NOTE]
     return "\n".join(lines) + "\n"
 
 
@@ -168,6 +185,8 @@ def table_latex(table: pd.DataFrame) -> str:
         cells = [_alpha_cell(v) if c == "α" else _cell(v) for c, v in zip(table.columns, row)]
         lines.append(" & ".join(escape(c) for c in cells) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}"]
+    if (table["Diverged"] > 0).any():
+        lines.append(escape(DIVERGED_NOTE))
     return "\n".join(lines) + "\n"
 
 
@@ -183,7 +202,7 @@ def run(config: dict) -> None:
     table = table_one(summary)
     save_text(table_markdown(table), grid.TABLE_ONE.format(fmt="md"))
     save_text(table_latex(table), grid.TABLE_ONE.format(fmt="tex"))
-    with atomic_path(grid.TABLE_ONE.format(fmt="csv")) as tmp:
+    with writing(grid.TABLE_ONE.format(fmt="csv")) as tmp:
         table.to_csv(tmp, index=False)
     record_config(grid.FIGURES_DIR, "plot", {"figures": grid.figure_names(config)}, config)
     print(f"wrote Table I ({len(table)} rows) as {', '.join(grid.TABLE_FORMATS)}", flush=True)

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from wsrl import grid
-from wsrl.io import atomic_path
+from wsrl.io import writing
 from wsrl.nets import Actor
 from wsrl.scripted import scripted_expert
 from wsrl.stages.common import load_actor_state, make_training_env, record_config, setup_torch
@@ -68,7 +68,7 @@ def run(config: dict, env_id: str, level: str) -> None:
         "episode": np.asarray(fields["episode"], np.int64),
         "episode_return": np.asarray(returns, np.float64),
     }
-    with atomic_path(out) as tmp:
+    with writing(out) as tmp:
         with open(tmp, "wb") as handle:  # np.savez would append ".npz" to a bare temp name
             np.savez_compressed(handle, **arrays, expert=np.asarray(expert_name))
     print(f"{episodes} episodes, {len(arrays['reward'])} transitions, mean return {np.mean(returns):.1f}", flush=True)

@@ -13,28 +13,26 @@ from __future__ import annotations
 import math
 
 from wsrl import grid
+from wsrl.divergence import Diverged
 from wsrl.grid import format_number
 from wsrl.io import atomic_path, save_parquet, save_torch
 from wsrl.loop import START_STREAM, Phases
-from wsrl.stages.common import (StageError, build_agent, make_training_env, new_off_policy_run, record_config,
-                                setup_torch)
+from wsrl.stages.common import (StageError, build_agent, handle_divergence, make_training_env, new_off_policy_run,
+                                record_config, setup_torch)
 from wsrl.tables import curve_frame
 
 
-def plan(config: dict, env_id: str, seed: int) -> tuple[list[float], int, int]:
-    """(levels to snapshot, steps the baseline needs, step budget) of one TD3 run."""
+def plan(config: dict, env_id: str, seed: int) -> grid.TD3Plan:
+    """What the TD3 run of `seed` must do, or a StageError when it has nothing to do."""
     if grid.is_scripted(config, env_id):
         raise StageError(f"{env_id} has a scripted expert (config.envs.{env_id}.expert.kind); nothing to train")
-    expert = config["envs"][env_id]["expert"]
-    levels = list(expert["levels"]) if seed == expert["seed"] else []
-    baseline_steps = config["phases"]["total_steps"] if grid.runs_baseline(config, env_id) else 0
-    if not levels and not baseline_steps:
+    td3_plan = grid.td3_plan(config, env_id, seed)
+    if not td3_plan.levels and not td3_plan.baseline_steps:
         raise StageError(
-            f"seed {seed} of {env_id} is neither the expert seed ({expert['seed']}) nor a baseline run "
-            f"({grid.baseline_method()!r} is not among the env's methods)"
+            f"seed {seed} of {env_id} is neither the expert seed ({grid.expert_seed(config, env_id)}) nor a "
+            f"baseline run ({grid.baseline_method()!r} is not among the env's methods)"
         )
-    budget = max(expert["max_steps"] if levels else 0, baseline_steps)
-    return levels, baseline_steps, budget
+    return td3_plan
 
 
 def run(config: dict, env_id: str, seed: int) -> None:
@@ -68,13 +66,21 @@ def run(config: dict, env_id: str, seed: int) -> None:
                 print(f"  reached level {tag} at step {row['step']} (return {row['return_mean']:.1f}); snapshot saved",
                       flush=True)
 
-        while train.step < budget and (pending or train.step < baseline_steps):
-            train.advance(min(budget, train.step + every), snapshot_reached_levels)
+        diverged_at = None
+        try:
+            while train.step < budget and (pending or train.step < baseline_steps):
+                train.advance(min(budget, train.step + every), snapshot_reached_levels)
+        except Diverged as diverged:
+            if pending:  # no expert without its levels, whatever config.divergence says
+                raise StageError(f"{diverged}, before reaching level(s) {[format_number(lv) for lv in pending]} "
+                                 f"(best evaluation return {best:.1f}); lower td3 learning rates or change "
+                                 f"config.envs.{env_id}.expert.seed") from diverged
+            diverged_at = handle_divergence(config, diverged)
         if pending:
             raise StageError(
                 f"{env_id} seed {seed}: level(s) {[format_number(lv) for lv in pending]} not reached within "
                 f"config.envs.{env_id}.expert.max_steps = {budget} steps; best evaluation return {best:.1f}"
             )
-    save_parquet(curve_frame(train.rows, key.identity), key.curve)
+    save_parquet(curve_frame(train.rows, key.identity, diverged_at), key.curve)
     record_config(key.directory, "train-expert", {"env": env_id, "seed": seed}, config)
     train.evaluator.close()

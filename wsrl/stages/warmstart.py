@@ -15,11 +15,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from wsrl import grid, methods, settings
+from wsrl.divergence import Diverged
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
 from wsrl.loop import FORK_STREAM, START_STREAM, Phases
-from wsrl.stages.common import (build_agent, load_behavioural_actor, make_training_env, new_off_policy_run,
-                                record_config, setup_torch)
+from wsrl.stages.common import (build_agent, handle_divergence, load_behavioural_actor, make_training_env,
+                                new_off_policy_run, record_config, setup_torch)
 from wsrl.tables import curve_frame
 
 
@@ -34,17 +35,27 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
     expert_seed = grid.expert_seed(config, env_id)
     if methods.CRITIC in loads:
         path = grid.snapshot_path(env_id, expert_seed, level)
-        agent.load_critic(load_torch(path, required=("agent",), what="expert snapshot")["agent"])
+        required = tuple(f"agent.{name}" for name in ("critic", "critic_target", "critic_opt"))
+        expert = load_torch(path, required=required, what="expert snapshot")["agent"]
+        try:
+            agent.load_critic(expert)
+        except (RuntimeError, ValueError) as exc:
+            raise CheckpointError(f"expert snapshot {path}: its critic does not fit this run's ({exc})") from exc
     if methods.BUFFER in loads:
         path = grid.snapshot_buffer_path(env_id, expert_seed, level)
         expert_buffer = load_torch(path, required=("rows", "obs_dim", "act_dim"), what="expert buffer")
         run.buffer.load_state_dict(expert_buffer, path)
         print(f"loaded {run.buffer.size} expert transitions from {path}", flush=True)
     run.reset_env(START_STREAM)
-    run.advance(run.phases.critic_only_end)
+    diverged_at = None
+    try:
+        run.advance(run.phases.critic_only_end)
+    except Diverged as diverged:  # every run forked from here is recorded as diverged at that step
+        diverged_at = handle_divergence(config, diverged)
     identity = {"env": env_id, "level": level, "source": source, "pretrain": pretrain_id, "seed": seed}
     out = grid.PRETRAIN_CHECKPOINT.format(**identity)
-    save_torch({"identity": identity, "settings": settings.fork(config, env_id), "run": run.state_dict()}, out)
+    save_torch({"identity": identity, "settings": settings.pretrain(config, env_id, pretrain_id),
+                "run": run.state_dict(), "diverged_at": diverged_at}, out)
     record_config(Path(out).parent, "pretrain", identity, config)
     run.evaluator.close()
 
@@ -52,42 +63,54 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
 def warmstart(config: dict, env_id: str, level: str, source: str, method: str, alpha_tag: str, seed: int) -> None:
     device = setup_torch(config)
     key = grid.RunKey(env_id, level, source, method, alpha_tag, seed)
-    steps = config["diagnostics"]["checkpoint_steps"]
+    steps = sorted(config["diagnostics"]["checkpoint_steps"])
 
     def save_checkpoint(step: int, actor: dict, critic: dict) -> None:
         """Actor and critic at a configured step of the policy phase, for later analysis."""
         save_torch({"identity": key.fields, "step": step, "actor": actor, "critic": critic}, key.checkpoint(step))
 
     runner = methods.get(method).runner
-    if runner is not None:  # not a TD3 variant: the method runs every phase itself
-        env, spec = make_training_env(config, env_id)
-        actor_state = load_behavioural_actor(config, env_id, level, source, spec)
-        rows = runner(grid.method_options(config, method), hidden_sizes=list(config["td3"]["hidden_sizes"]),
-                      phases=Phases.warm_start(config["phases"]), eval_every=config["evaluation"]["every_steps"],
-                      env=env, spec=spec, evaluator=Evaluator.for_run(config, env_id, seed), actor_state=actor_state,
-                      seed=seed, device=device, label=f"{method} {env_id} {level} {source} s{seed}",
-                      checkpoint_steps=steps, save_checkpoint=save_checkpoint)
-    else:
-        rows = _forked_run(config, key, device, steps, save_checkpoint)
-    save_parquet(curve_frame(rows, key.identity), key.curve)
+    diverged_at = None
+    try:
+        if runner is not None:  # not a TD3 variant: the method runs every phase itself
+            env, spec = make_training_env(config, env_id)
+            actor_state = load_behavioural_actor(config, env_id, level, source, spec)
+            rows = runner(grid.method_options(config, method), hidden_sizes=list(config["td3"]["hidden_sizes"]),
+                          phases=Phases.warm_start(config["phases"]), eval_every=config["evaluation"]["every_steps"],
+                          env=env, spec=spec, evaluator=Evaluator.for_run(config, env_id, seed),
+                          actor_state=actor_state, seed=seed, device=device,
+                          label=f"{method} {env_id} {level} {source} s{seed}", checkpoint_steps=steps,
+                          save_checkpoint=save_checkpoint)
+        else:
+            rows = _forked_run(config, key, device, steps, save_checkpoint)
+    except Diverged as diverged:
+        diverged_at, rows = handle_divergence(config, diverged), diverged.rows
+        for step in steps:  # a diverged run has no state to analyse past diverged_at: say so in the file
+            if step > diverged_at or not Path(key.checkpoint(step)).exists():
+                save_torch({"identity": key.fields, "step": step, "diverged_at": diverged_at}, key.checkpoint(step))
+    save_parquet(curve_frame(rows, key.identity, diverged_at), key.curve)
     record_config(key.directory, "warmstart", key.fields, config)
 
 
 def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint) -> list[dict]:
     path = key.pretrain_checkpoint
-    checkpoint = load_torch(path, required=("identity", "settings", "run"), what="pretraining checkpoint")
-    if checkpoint["settings"] != settings.fork(config, key.env):
+    checkpoint = load_torch(path, required=("identity", "settings", "run", "diverged_at"),
+                            what="pretraining checkpoint")
+    if checkpoint["settings"] != settings.pretrain(config, key.env, key.pretrain):
         raise CheckpointError(f"pretraining checkpoint {path} was made with another config "
                               f"(td3/phases/evaluation/env settings differ); rebuild it")
+    label = f"{key.method} α={key.alpha} {key.env} {key.level} {key.source} s{key.seed}"
+    if checkpoint["diverged_at"] is not None:
+        raise Diverged(f"{label} (its pretraining {path})", checkpoint["diverged_at"], "the pretraining",
+                       checkpoint["run"]["rows"])
     env, spec = make_training_env(config, key.env)
     agent = build_agent(key.method, grid.parse_alpha(key.alpha), spec, config, device, key.seed)
     # Methods may keep a frozen copy of the behavioural actor.
     agent.load_actor(load_behavioural_actor(config, key.env, key.level, key.source, spec))
-    run = new_off_policy_run(config, key.env, key.seed, agent, env, Phases.warm_start(config["phases"]),
-                             label=f"{key.method} α={key.alpha} {key.env} {key.level} {key.source} s{key.seed}")
+    run = new_off_policy_run(config, key.env, key.seed, agent, env, Phases.warm_start(config["phases"]), label=label)
     run.load_state_dict(checkpoint["run"], source=path)
     run.reset_env(FORK_STREAM)
-    for step in sorted(checkpoint_steps):
+    for step in checkpoint_steps:
         run.advance(step)
         save_checkpoint(step, agent.actor.state_dict(), agent.critic.state_dict())
     run.advance(run.phases.total)

@@ -1,0 +1,365 @@
+"""Failures cannot hide: diverged runs, out-of-range settings, mismatched or corrupt files, and messages
+instead of tracebacks. README "When things go wrong" lists each case."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from helpers import SMOKE_CONFIG, snakemake, study_copy, td3_config
+from wsrl import config as study_config
+from wsrl import grid, methods
+from wsrl.io import CheckpointError, OutputError, load_torch, save_json, save_torch
+
+
+def _wsrl(workdir: Path, config: dict, *args: str) -> subprocess.CompletedProcess:
+    """`python -m wsrl <args>` in `workdir` with `config` written next to it."""
+    path = workdir / "config-under-test.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return subprocess.run([sys.executable, "-m", "wsrl", *args, "--config", str(path)], cwd=workdir,
+                          capture_output=True, text=True)
+
+
+@pytest.fixture
+def smoke() -> dict:
+    return study_config.load_files([SMOKE_CONFIG])
+
+
+# --- 1. a diverged run --------------------------------------------------------------------------------
+def test_a_diverging_run_stops_at_the_first_non_finite_loss_naming_run_step_and_quantity():
+    from wsrl.buffer import ReplayBuffer
+    from wsrl.divergence import Diverged
+    from wsrl.envs import env_spec, make_env
+    from wsrl.evaluation import Evaluator
+    from wsrl.loop import START_STREAM, OffPolicyRun, Phases
+    from wsrl.td3 import TD3
+
+    env = make_env("HalfCheetah-v5", max_episode_steps=50)
+    spec = env_spec(env)
+    agent = TD3(spec, td3_config(batch_size=16, actor_lr=1e30, critic_lr=1e30), "cpu", 0)
+    run = OffPolicyRun(agent, env, ReplayBuffer(spec.obs_dim, spec.act_dim, 1000), Phases.warm_start(
+        {"collection_steps": 32, "critic_only_steps": 32, "total_steps": 400}), Evaluator("HalfCheetah-v5", 0, 1, 50),
+        0, 50, label="lr-1e30 run", check_every=1)
+    run.reset_env(START_STREAM)
+    with pytest.raises(Diverged, match=r"lr-1e30 run: diverged at step \d+: critic_loss is not finite") as info:
+        run.advance(400)
+    assert 32 < info.value.step < 400
+    assert all(row["step"] < info.value.step for row in info.value.rows) and info.value.rows
+
+
+def _diverging(smoke: dict, on_divergence: str) -> dict:
+    """The smoke config with one lr_reduction run at an actor learning rate of 1e30."""
+    config = copy.deepcopy(smoke)
+    config["methods"]["lr_reduction"]["alphas"] = [1e30]
+    config["divergence"]["on_divergence"] = on_divergence
+    return study_config.validate(config)
+
+
+@pytest.mark.study
+def test_a_diverged_run_is_recorded_and_counted_in_every_table(smoke_study, smoke, tmp_path, monkeypatch):
+    from wsrl.stages import aggregate, plot, warmstart
+
+    config = _diverging(smoke, "record")
+    study_copy(smoke_study, tmp_path, "runs", "td3")
+    monkeypatch.chdir(tmp_path)
+    diverging = [k for k in grid.warmstart_runs(config) if k.method == "lr_reduction"]
+    for key in diverging:
+        warmstart.warmstart(config, key.env, key.level, key.source, key.method, key.alpha, key.seed)
+        curve = pd.read_parquet(key.curve)
+        start = config["phases"]["collection_steps"] + config["phases"]["critic_only_steps"]
+        (diverged_at,) = curve["diverged_at"].unique()
+        assert start < diverged_at <= start + 10  # within steps of the first actor update
+        assert curve["step"].max() < diverged_at
+        for step in config["diagnostics"]["checkpoint_steps"]:
+            assert load_torch(key.checkpoint(step))["diverged_at"] == diverged_at
+    aggregate.run(config)
+    summary = pd.read_parquet(grid.SUMMARY)
+    row = summary[summary["method"] == "lr_reduction"]
+    assert (row["n_diverged"] == len(config["seeds"])).all()
+    assert (row["n_evaluations_dropped"] > 0).all()
+    assert (summary.loc[summary["method"] != "lr_reduction", "n_diverged"] == 0).all()
+    plot.run(config)
+    table = pd.read_csv(grid.TABLE_ONE.format(fmt="csv"))
+    assert (table.loc[table["Method"] == "lr_reduction", "Diverged"] == len(config["seeds"])).all()
+    assert "diverged" in Path(grid.TABLE_ONE.format(fmt="md")).read_text()
+
+
+@pytest.mark.study
+def test_a_diverged_run_fails_its_job_when_config_says_so(smoke_study, smoke, tmp_path):
+    config = _diverging(smoke, "fail")
+    study_copy(smoke_study, tmp_path, "runs")
+    key = next(k for k in grid.warmstart_runs(config) if k.method == "lr_reduction")
+    result = _wsrl(tmp_path, config, "warmstart", "--env", key.env, "--level", key.level, "--source", key.source,
+                   "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
+    assert result.returncode == 2, result.stderr
+    assert f"lr_reduction α=1e+30 {key.env} {key.level} {key.source} s{key.seed}: diverged at step" in result.stderr
+    assert re.search(r"diverged at step 12\d\d: (critic_loss|actor_grad_norm|actor parameter .*) is not finite",
+                     result.stderr), result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_an_expert_that_diverges_says_so(smoke, tmp_path):
+    config = copy.deepcopy(smoke)
+    config["td3"]["critic_lr"] = 1e30
+    config["envs"] = {"HalfCheetah-v5": config["envs"]["HalfCheetah-v5"]}
+    config["diagnostics"]["envs"] = []
+    result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--seed", "0")
+    assert result.returncode == 2
+    assert "diverged at step" in result.stderr and "before reaching level(s)" in result.stderr
+    assert "not reached within" not in result.stderr
+
+
+# --- 2. a config change reruns only what it changes --------------------------------------------------------
+def _planned(workdir: Path, config: dict) -> dict[str, int]:
+    path = workdir / "changed.yaml"
+    path.write_text(yaml.safe_dump(config))
+    result = snakemake(workdir, "-n", "-j1", "--configfile", str(path), "--quiet", "rules")
+    counts = {}
+    for line in result.stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].isdigit():
+            counts[parts[0]] = int(parts[1])
+    counts.pop("total", None)
+    return counts
+
+
+RESULTS = {"aggregate", "plot", "all"}
+DIAGNOSTICS = {"diagnose", "diagnostics_tables", "diagnostic_figures", "diagnostic_fig7", "all"}
+RUNS = {"pretrain", "warmstart"}
+
+
+@pytest.mark.study
+@pytest.mark.parametrize("change, rules", [
+    # adding a method to an env plans only its runs and the results
+    (lambda c: c["envs"]["FetchPush-v4"]["methods"].append("bc_policy_penalty"), {"warmstart"} | RESULTS),
+    (lambda c: c["methods"]["ccl_pqd"]["alphas"].append(1e-3), {"warmstart"} | RESULTS),
+    (lambda c: c["methods"]["ccl_pqd"].update(noise_samples=60), {"warmstart"} | RESULTS),
+    (lambda c: c["phases"].update(critic_only_steps=500), RUNS | RESULTS | DIAGNOSTICS),
+    (lambda c: c["phases"].update(total_steps=2700), {"train_expert", "rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
+    (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS),
+    (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}),
+    (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS),
+    (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
+])
+def test_a_config_change_reruns_only_what_it_changes(smoke_study, smoke, change, rules):
+    config = copy.deepcopy(smoke)
+    change(config)
+    assert set(_planned(smoke_study, config)) == rules
+
+
+@pytest.mark.study
+def test_adding_a_method_to_an_env_plans_exactly_its_runs(smoke_study, smoke):
+    config = copy.deepcopy(smoke)
+    config["envs"]["FetchPush-v4"]["methods"].append("bc_policy_penalty")
+    planned = _planned(smoke_study, config)
+    assert planned["warmstart"] == len(config["methods"]["bc_policy_penalty"]["alphas"]) * len(config["seeds"])
+    assert {k: v for k, v in planned.items() if k != "warmstart"} == {"aggregate": 1, "plot": 1, "all": 1}
+
+
+# --- 3. out-of-range settings ------------------------------------------------------------------------------
+@pytest.mark.parametrize("edit, key", [
+    (lambda c: c["methods"]["ccl_pqd"].update(alphas=[0.0]), "config.methods.ccl_pqd.alphas[0]"),
+    (lambda c: c["methods"]["ccl_pqd"].update(alphas=[-0.01]), "config.methods.ccl_pqd.alphas[0]"),
+    (lambda c: c["methods"]["ccl_pqd"].update(alphas=[0.01, 1.5]), "config.methods.ccl_pqd.alphas[1]"),
+    (lambda c: c["methods"]["bc_policy_penalty"].update(alphas=[2.0]), "config.methods.bc_policy_penalty.alphas[0]"),
+    (lambda c: c["methods"]["grad_clip"].update(alphas=[0.0]), "config.methods.grad_clip.alphas[0]"),
+    (lambda c: c["methods"]["lr_reduction"].update(alphas=[-1.0]), "config.methods.lr_reduction.alphas[0]"),
+    (lambda c: c["methods"]["bc_q_penalty"].update(alphas=[-3e-3]), "config.methods.bc_q_penalty.alphas[0]"),
+    (lambda c: c["td3"].update(actor_lr=math.nan), "config.td3.actor_lr: must be a finite number"),
+    (lambda c: c["td3"].update(critic_lr=math.inf), "config.td3.critic_lr: must be a finite number"),
+    (lambda c: c["td3"].update(discount=math.nan), "config.td3.discount: must be a finite number"),
+    (lambda c: c["methods"]["ccl_pqd"].update(alphas=[math.nan]), "config.methods.ccl_pqd.alphas[0]: must be finite"),
+])
+def test_out_of_range_settings_are_refused_naming_the_key(smoke, edit, key):
+    edit(smoke)
+    with pytest.raises(study_config.ConfigError) as info:
+        study_config.validate(smoke)
+    assert key.replace(": must be finite", ": must be a finite number") in str(info.value)
+
+
+def test_yaml_nan_and_inf_are_refused_before_any_job(smoke, tmp_path):
+    text = SMOKE_CONFIG.read_text().replace("actor_lr: 3.0e-4", "actor_lr: .nan", 1)
+    path = tmp_path / "nan.yaml"
+    path.write_text(text)
+    result = snakemake(tmp_path, "-n", "-j1", "--configfile", str(path), check=False)
+    assert result.returncode != 0 and "config.td3.actor_lr: must be a finite number" in result.stdout + result.stderr
+    assert not (tmp_path / "data").exists()
+
+
+def test_every_alpha_method_declares_its_domain():
+    for name, method in methods.registry().items():
+        if method.alpha is not None:
+            assert method.alpha_domain, f"{name} does not declare the values its α may take"
+
+
+# --- 4. two α values never share a path --------------------------------------------------------------------
+def test_close_alphas_get_distinct_exact_paths(smoke, tmp_path):
+    smoke["methods"]["ccl_pqd"]["alphas"] = [0.01, 0.0100000001]
+    config = study_config.validate(smoke)
+    tags = grid.alpha_tags(config, "ccl_pqd")
+    assert tags == ["0.01", "0.0100000001"] and [float(t) for t in tags] == [0.01, 0.0100000001]
+    runs = [k for k in grid.warmstart_runs(config) if k.method == "ccl_pqd"]
+    assert len({k.curve for k in runs}) == len(runs) == 2 * 3 * len(config["seeds"])
+    planned = _planned(tmp_path, config)
+    assert planned["warmstart"] == len(grid.warmstart_runs(config))
+
+
+# --- 5. aggregation checks what it reads -------------------------------------------------------------------
+@pytest.mark.study
+def test_a_curve_copied_to_another_runs_path_is_refused(smoke_study, smoke_config, tmp_path, monkeypatch):
+    from wsrl.stages import aggregate
+
+    study_copy(smoke_study, tmp_path, "runs", "td3")
+    monkeypatch.chdir(tmp_path)
+    ws_td3, ccl = (next(k for k in grid.warmstart_runs(smoke_config) if k.method == m) for m in ("ws_td3", "ccl_pqd"))
+    shutil.copy(ws_td3.curve, ccl.curve)
+    with pytest.raises(CheckpointError, match=rf"run curve {ccl.curve} holds method = \['ws_td3'\]"):
+        aggregate.run(smoke_config)
+    shutil.copy(Path(smoke_study) / ccl.curve, ccl.curve)
+    other_seed = grid.RunKey(ccl.env, ccl.level, ccl.source, ccl.method, ccl.alpha, 1 - ccl.seed)
+    shutil.copy(other_seed.curve, ccl.curve)
+    with pytest.raises(CheckpointError, match=rf"run curve {ccl.curve} holds seed"):
+        aggregate.run(smoke_config)
+
+
+@pytest.mark.study
+def test_a_curve_of_a_shorter_run_is_refused(smoke_study, smoke_config, tmp_path, monkeypatch):
+    from wsrl.stages import aggregate
+
+    study_copy(smoke_study, tmp_path, "runs", "td3")
+    monkeypatch.chdir(tmp_path)
+    key = grid.warmstart_runs(smoke_config)[0]
+    curve = pd.read_parquet(key.curve)
+    curve[curve["step"] < 1800].to_parquet(key.curve, index=False)
+    with pytest.raises(CheckpointError, match=rf"run curve {key.curve} ends at step 1500"):
+        aggregate.run(smoke_config)
+
+
+# --- 6. silent corruption ------------------------------------------------------------------------------------
+def test_checkpoints_carry_a_checksum_verified_on_load(tmp_path):
+    path = tmp_path / "ckpt.pt"
+    save_torch({"rows": torch.arange(100_000, dtype=torch.float32), "step": 3}, path)
+    assert load_torch(path, required=("rows", "step"))["step"] == 3
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01  # inside the tensor's bytes
+    path.write_bytes(bytes(data))
+    torch.load(path, weights_only=False)  # torch itself reads it without complaint
+    with pytest.raises(CheckpointError, match=rf"{path} is corrupt"):
+        load_torch(path)
+    torch.save({"rows": torch.zeros(3)}, path)
+    with pytest.raises(CheckpointError, match=rf"{path} carries no checksum"):
+        load_torch(path)
+
+
+@pytest.mark.study
+def test_a_flipped_byte_in_a_pretraining_checkpoint_fails_the_run_naming_the_file(smoke_study, smoke_config,
+                                                                                  tmp_path):
+    study_copy(smoke_study, tmp_path, "runs", "pretrain")
+    key = next(k for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3")
+    path = tmp_path / key.pretrain_checkpoint
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01
+    path.write_bytes(bytes(data))
+    result = _wsrl(tmp_path, smoke_config, "warmstart", "--env", key.env, "--level", key.level, "--source",
+                   key.source, "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
+    assert result.returncode == 2
+    assert f"pretraining checkpoint {key.pretrain_checkpoint}" in result.stderr and "Traceback" not in result.stderr
+
+
+# --- 7. messages, not tracebacks ------------------------------------------------------------------------------
+def test_an_unknown_method_in_a_scripted_envs_list_names_the_key(smoke):
+    smoke["envs"]["FetchPush-v4"]["methods"].append("ccl_pqdd")
+    with pytest.raises(study_config.ConfigError, match=r"config.envs.FetchPush-v4.methods\[\d\]: 'ccl_pqdd'"):
+        study_config.validate(smoke)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["pretrain", "--env", "HalfCheetah-v5", "--level", "5", "--source", "bc", "--pretrain", "bogus", "--seed", "0"],
+     "--pretrain bogus: HalfCheetah-v5 is configured with actor"),
+    (["warmstart", "--env", "HalfCheetah-v5", "--level", "5", "--source", "bc", "--method", "ws_td3", "--alpha",
+      "none", "--seed", "7"], "--seed 7: HalfCheetah-v5 is configured with 0, 1"),
+    (["train-expert", "--env", "HalfCheetah-v5", "--seed", "9"], "--seed 9: HalfCheetah-v5 is configured with 0, 1"),
+])
+def test_bad_stage_arguments_get_a_message(smoke, tmp_path, args, message):
+    result = _wsrl(tmp_path, smoke, *args)
+    assert result.returncode == 2 and message in result.stderr and "Traceback" not in result.stderr
+
+
+@pytest.mark.study
+def test_a_checkpoint_missing_an_inner_key_names_the_file(smoke_study, smoke_config, tmp_path):
+    study_copy(smoke_study, tmp_path, "runs", "pretrain")
+    key = next(k for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3")
+    checkpoint = load_torch(tmp_path / key.pretrain_checkpoint)
+    del checkpoint["run"]["buffer"]
+    save_torch(checkpoint, tmp_path / key.pretrain_checkpoint)
+    result = _wsrl(tmp_path, smoke_config, "warmstart", "--env", key.env, "--level", key.level, "--source",
+                   key.source, "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert key.pretrain_checkpoint in result.stderr and "'buffer'" in result.stderr
+
+
+def _mount_tmpfs(where: Path, options: str) -> None:
+    if os.geteuid() != 0:
+        pytest.skip("mounting a small or read-only filesystem needs root (CI runs as root)")
+    where.mkdir(parents=True, exist_ok=True)
+    subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)], check=True)
+
+
+@pytest.fixture
+def mounts():
+    mounted: list[Path] = []
+    yield mounted
+    for where in mounted:
+        subprocess.run(["umount", str(where)], check=False)
+
+
+@pytest.mark.study
+def test_an_unwritable_results_directory_is_named(smoke_study, smoke_config, tmp_path, mounts):
+    study_copy(smoke_study, tmp_path)
+    _mount_tmpfs(tmp_path / "results", "ro,size=1m")
+    mounts.append(tmp_path / "results")
+    result = _wsrl(tmp_path, smoke_config, "aggregate")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "cannot write results/curves.parquet: directory results is not writable" in result.stderr
+
+
+@pytest.mark.study
+def test_a_full_disk_is_named_with_the_path(smoke_study, smoke_config, tmp_path, mounts):
+    study_copy(smoke_study, tmp_path)
+    _mount_tmpfs(tmp_path / "results", "size=8k")
+    mounts.append(tmp_path / "results")
+    result = _wsrl(tmp_path, smoke_config, "aggregate")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "cannot write results/curves.parquet: no space left on device" in result.stderr
+    assert not list((tmp_path / "results").iterdir()), "no temp file is left behind"
+
+
+def test_a_full_disk_under_a_checkpoint_is_named(tmp_path, mounts):
+    _mount_tmpfs(tmp_path / "small", "size=64k")
+    mounts.append(tmp_path / "small")
+    path = tmp_path / "small" / "checkpoint.pt"
+    with pytest.raises(OutputError, match=rf"cannot write {path}: no space left on device"):
+        save_torch({"rows": torch.zeros(100_000)}, path)
+    assert not list(path.parent.iterdir())
+
+
+def test_json_reports_are_valid_json_whatever_the_numbers(tmp_path):
+    path = tmp_path / "bc.json"
+    save_json({"return_mean": math.nan, "success_rate": math.inf, "ok": 1.5}, path)
+    text = path.read_text()
+    assert json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} is not JSON")) == {
+        "return_mean": None, "success_rate": None, "ok": 1.5}
+    assert np.isfinite(json.loads(text)["ok"])
