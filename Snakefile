@@ -20,6 +20,9 @@ try:
 except study_config.ConfigError as error:
     raise WorkflowError(str(error))
 
+report: "workflow/report/workflow.rst"
+
+
 include: "workflow/rules/common.smk"
 include: "workflow/rules/experts.smk"
 include: "workflow/rules/warmstart.smk"

@@ -19,6 +19,13 @@ divergence:          # a run's first non-finite loss or parameter (README "When 
   check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
   on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
 
+statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
+  confidence: 0.95
+  resamples: 2000
+  method: percentile   # scipy.stats.bootstrap's method (percentile, basic or BCa)
+  seed: 0
+  min_seeds: 3         # fewer seeds: a finding is inconclusive
+
 td3:                 # Fujimoto et al. 2018, README "The protocol"
   hidden_sizes: [256, 256]
   batch_size: 256
@@ -103,7 +110,8 @@ methods:                     # `seeds:` overrides config.seeds for one method
     discount: 0.99
     lr: 3.0e-4
     anneal_lr: true
+    clip_value_loss: false   # value targets V can fit (README "Methods": PPO)
     value_coef: 0.5
     entropy_coef: 0.0
     max_grad_norm: 0.5
-    initial_std: 1.0         # log σ = 0 at the start, in units of max_action
+    initial_std: 0.1         # σ in units of max_action: TD3's exploration noise (README "Methods": PPO)

@@ -136,8 +136,8 @@ def _planned(workdir: Path, config: dict) -> dict[str, int]:
     return counts
 
 
-RESULTS = {"aggregate", "plot", "all"}
-DIAGNOSTICS = {"diagnose", "diagnostics_tables", "diagnostic_figures", "diagnostic_fig7", "all"}
+RESULTS = {"aggregate", "findings", "plot", "all"}
+DIAGNOSTICS = {"diagnose", "diagnostics_tables", "diagnostic_figures", "diagnostic_fig7", "findings", "all"}
 RUNS = {"pretrain", "warmstart"}
 
 
@@ -151,6 +151,7 @@ RUNS = {"pretrain", "warmstart"}
     (lambda c: c["phases"].update(total_steps=2700), {"train_expert", "rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
     (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS),
     (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}),
+    (lambda c: c["statistics"].update(resamples=400), RESULTS),
     (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS),
     (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
 ])
@@ -166,7 +167,8 @@ def test_adding_a_method_to_an_env_plans_exactly_its_runs(smoke_study, smoke):
     config["envs"]["FetchPush-v4"]["methods"].append("bc_policy_penalty")
     planned = _planned(smoke_study, config)
     assert planned["warmstart"] == len(config["methods"]["bc_policy_penalty"]["alphas"]) * len(config["seeds"])
-    assert {k: v for k, v in planned.items() if k != "warmstart"} == {"aggregate": 1, "plot": 1, "all": 1}
+    assert {k: v for k, v in planned.items() if k != "warmstart"} == {"aggregate": 1, "findings": 1, "plot": 1,
+                                                                       "all": 1}
 
 
 # --- 3. out-of-range settings ------------------------------------------------------------------------------

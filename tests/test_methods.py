@@ -103,7 +103,8 @@ def test_bc_q_penalty_alpha_zero_is_td3_target():
 # --- perturbation ---------------------------------------------------------------------------------------
 def test_perturbation_is_bounded_by_alpha_in_every_dimension():
     agent = make("perturbation", alpha=0.1)
-    with torch.no_grad():  # saturate the tanh
+    with torch.no_grad():  # ξ starts at 0; give its output layer weights, then saturate the tanh
+        torch.nn.init.normal_(agent.actor.perturbation[-1].weight)
         for p in agent.actor.perturbation.parameters():
             p.mul_(1000)
     obs = torch.randn(512, OBS) * 10
@@ -122,6 +123,36 @@ def test_perturbation_never_changes_the_behavioural_actor():
     assert all(torch.equal(a, p) for a, p in zip(behaviour, agent.actor.behaviour.parameters()))
     assert not all(torch.equal(a, p) for a, p in zip(perturbation, agent.actor.perturbation.parameters()))
     assert all(not p.requires_grad for p in agent.actor.behaviour.parameters())
+
+
+def test_perturbation_starts_as_the_behavioural_policy_so_step_0_is_ws_td3s():
+    from wsrl.envs import env_spec, make_env
+    from wsrl.evaluation import Evaluator
+
+    env = make_env("HalfCheetah-v5", 50)
+    spec = env_spec(env)
+    behaviour = TD3(spec, td3_config(), seed=5).actor.state_dict()
+    perturbed = methods.get("perturbation").agent(spec, td3_config(), "cpu", 0, alpha=0.25)
+    plain = methods.get("ws_td3").agent(spec, td3_config(), "cpu", 1)
+    for agent in (perturbed, plain):
+        agent.load_actor(behaviour)
+    obs = torch.randn(256, spec.obs_dim) * 3
+    with torch.no_grad():
+        assert torch.equal(perturbed.actor(obs), plain.actor(obs))  # π = π_β exactly
+    evaluate = Evaluator("HalfCheetah-v5", 0, 2, 50)
+    assert evaluate(perturbed.act_batch).returns == evaluate(plain.act_batch).returns
+    perturbed.update(batch_of(spec), update_policy=True)
+    perturbed.update(batch_of(spec), update_policy=True)
+    with torch.no_grad():  # and ξ learns from the first actor update on
+        assert not torch.equal(perturbed.actor(obs), plain.actor(obs))
+
+
+def batch_of(spec, size=16):
+    from wsrl.buffer import Batch
+
+    g = torch.Generator().manual_seed(0)
+    return Batch(torch.randn(size, spec.obs_dim, generator=g), torch.rand(size, spec.act_dim, generator=g) * 2 - 1,
+                 torch.randn(size, generator=g), torch.randn(size, spec.obs_dim, generator=g), torch.ones(size))
 
 
 # --- ccl_bc and ccl_pqd ---------------------------------------------------------------------------------
@@ -155,6 +186,68 @@ def test_ppo_policy_mean_starts_as_the_behavioural_actor():
     obs = torch.randn(64, OBS)
     torch.testing.assert_close(agent.policy.distribution(obs).mean, behaviour(obs), rtol=0, atol=0)
     assert torch.allclose(agent.policy.log_std.exp(), torch.ones(ACT))
+
+
+PPO = {"rollout_steps": 256, "epochs": 10, "minibatch_size": 64, "clip": 0.2, "gae_lambda": 0.95,
+       "discount": 0.99, "lr": 3e-4, "anneal_lr": True, "clip_value_loss": False, "value_coef": 0.5,
+       "entropy_coef": 0.0, "max_grad_norm": 0.5, "initial_std": 0.1}
+
+
+@pytest.mark.parametrize("clip_value_loss, fits", [(False, True), (True, False)])
+def test_ppo_value_function_fits_mujoco_scale_targets_without_value_clipping(clip_value_loss, fits):
+    """Targets of mean 400, 12 value-only rollouts of 2048 (the critic-only phase's length)."""
+    from wsrl.methods.ppo_ws import PPOAgent
+
+    agent = PPOAgent(SPEC, [64, 64], {**PPO, "clip_value_loss": clip_value_loss}, "cpu", seed=0)
+    g = torch.Generator().manual_seed(0)
+    obs = torch.randn(2048, OBS, generator=g)
+    targets = 400 + 20 * torch.randn(2048, generator=g)
+    for _ in range(12):
+        with torch.no_grad():
+            values = agent.value(obs).squeeze(-1)
+        rollout = {"obs": obs, "values": values, "returns": targets, "advantages": targets - values,
+                   "actions": torch.zeros(2048, ACT), "log_probs": torch.zeros(2048)}
+        agent.update(rollout, train_policy=False, generator=g)
+    with torch.no_grad():
+        mean_value = float(agent.value(obs).mean())
+    assert (mean_value > 350) == fits, mean_value
+
+
+def test_ppo_updates_its_policy_from_exactly_the_first_policy_step_with_lr_annealed_there(monkeypatch):
+    from wsrl.envs import env_spec, make_env
+    from wsrl.evaluation import Evaluator
+    from wsrl.loop import Phases
+    from wsrl.methods import ppo_ws
+
+    env = make_env("HalfCheetah-v5", 50)
+    spec = env_spec(env)
+    steps = {"n": 0}
+    step = env.step
+
+    def counted(action):
+        steps["n"] += 1
+        return step(action)
+
+    env.step = counted
+    updates = []
+    original = ppo_ws.PPOAgent.update
+
+    def record(self, rollout, train_policy, generator):
+        updates.append((steps["n"], train_policy, self.optimizer.param_groups[0]["lr"], len(rollout["obs"])))
+        return original(self, rollout, train_policy, generator)
+
+    monkeypatch.setattr(ppo_ws.PPOAgent, "update", record)
+    phases = Phases.warm_start({"collection_steps": 300, "critic_only_steps": 300, "total_steps": 1000})
+    ppo_ws.run({**PPO, "epochs": 1}, hidden_sizes=[16, 16], phases=phases, eval_every=500, env=env, spec=spec,
+               evaluator=Evaluator("HalfCheetah-v5", 0, 1, 50), actor_state=TD3(spec, td3_config(), seed=3).actor
+               .state_dict(), seed=0, device="cpu", label="ppo")
+    # rollouts end at the phase boundaries: 256, 300 | 556, 600 | 856, 1000; none updates in collection,
+    # the one ending at 300 and 556 update V only, the one ending at 600 (the first policy step) is the
+    # first policy update, at the full lr; nothing follows the last
+    assert [(n, policy) for n, policy, _, _ in updates] == [(300, False), (556, False), (600, True), (856, True)]
+    lrs = {n: lr for n, _, lr, _ in updates}
+    assert lrs[300] == lrs[556] == lrs[600] == PPO["lr"] and lrs[856] == pytest.approx(PPO["lr"] / 2)
+    assert [size for *_, size in updates] == [44, 256, 44, 256]
 
 
 def test_gae_on_a_hand_computed_rollout():

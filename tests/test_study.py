@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -26,13 +27,31 @@ CURVE_DTYPES = {
     "alpha_effective": "float64", "confidence_p": "float64", "actor_grad_norm": "float64",
     "critic_loss": "float64", "q_action_grad_norm": "float64", "wall_seconds": "float64", "diverged_at": "Int64",
 }
+VALUES = ("initial_return", "min_return", "max_return", "avg_return", "max_drop", "max_performance",
+          "var_95", "var_99", "var_99.9", "cvar_95", "cvar_99", "cvar_99.9")
 SUMMARY_DTYPES = {
     "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
     "n_seeds": "int64", "n_diverged": "int64", "n_evaluations": "int64", "n_evaluations_dropped": "int64",
-    "initial_return": "float64", "min_return": "float64",
-    "max_return": "float64", "avg_return": "float64", "max_drop": "float64", "max_performance": "float64",
-    "var_95": "float64", "var_99": "float64", "var_99.9": "float64",
-    "cvar_95": "float64", "cvar_99": "float64", "cvar_99.9": "float64",
+    **{f"{v}{suffix}": "float64" for v in VALUES for suffix in ("", "_ci_low", "_ci_high")},
+}
+RUN_METRICS_DTYPES = {
+    "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
+    "seed": "int64", "diverged_at": "Int64", "policy_start": "int64", "n_evaluations": "int64",
+    "initial_return": "float64", "min_return": "float64", "max_return": "float64", "avg_return": "float64",
+    "max_drop": "float64", "max_performance": "float64", "recovery_steps": "float64", "recovered": "bool",
+    "dip_area": "float64", "var_95": "float64", "var_99": "float64", "var_99.9": "float64", "cvar_95": "float64",
+    "cvar_99": "float64", "cvar_99.9": "float64", "short_term_risk": "float64", "long_term_risk": "float64",
+}
+COMPARISON_DTYPES = {
+    "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
+    "reference": "string", "metric": "string", "better": "string", "n_pairs": "int64", "n_censored": "int64",
+    "n_diverged": "int64", "n_diverged_reference": "int64", "mean_difference": "float64", "ci_low": "float64",
+    "ci_high": "float64", "prob_greater": "float64", "prob_improvement": "float64",
+}
+FINDINGS_DTYPES = {
+    "claim": "string", "statement": "string", "env": "string", "expert_level": "string", "source": "string",
+    "method": "string", "alpha": "float64", "quantity": "string", "value": "float64", "ci_low": "float64",
+    "ci_high": "float64", "threshold": "float64", "expected": "string", "n_seeds": "int64", "verdict": "string",
 }
 PHASE_ORDER = {"collection": 0, "critic_only": 1, "policy": 2}
 
@@ -201,9 +220,11 @@ def test_summary_table(smoke_study, smoke_config):
     found = {(r.env, r.expert_level, r.source, r.method, grid.NO_ALPHA if math.isnan(r.alpha) else f"{r.alpha:g}")
              for r in summary.itertuples()}
     assert found == expected
-    assert (summary["n_seeds"] == len(smoke_config["seeds"])).all()
+    assert all(row.n_seeds == len(grid.method_seeds(smoke_config, row.method)) for row in summary.itertuples())
     values = summary.select_dtypes("float64").drop(columns="alpha")
-    assert np.isfinite(values.to_numpy()).all()
+    assert np.isfinite(values.to_numpy()).all()  # every group has >= 2 seeds: every interval exists
+    for v in VALUES:
+        assert (summary[f"{v}_ci_low"] <= summary[f"{v}_ci_high"]).all(), v
     assert (summary["max_drop"] <= 0).all()
     assert (summary["min_return"] <= summary["avg_return"]).all()
     assert (summary["avg_return"] <= summary["max_return"]).all()
@@ -249,10 +270,93 @@ def test_table_one_has_a_row_per_method_and_alpha(smoke_study, smoke_config):
                   for a in grid.alpha_tags(smoke_config, m)}
     found = {(m, grid.NO_ALPHA if pd.isna(a) else f"{a:g}") for m, a in zip(csv["Method"], csv["α"])}
     assert found == configured
+    assert {"Min low", "Min high", "CVaR (99.9) low", "Diverged"} <= set(csv.columns)
     markdown = (smoke_study / grid.TABLE_ONE.format(fmt="md")).read_text().strip().splitlines()
-    assert len(markdown) == len(csv) + 2
+    rows = [line for line in markdown if line.startswith("| ")]
+    assert len(rows) == len(csv) + 1  # the header, then a row per group
+    assert all(line.count("[") == 9 for line in rows[1:]), "each of the 9 values with its interval"
     latex = (smoke_study / grid.TABLE_ONE.format(fmt="tex")).read_text()
     assert latex.count(r"\\") == len(csv) + 1 and r"\begin{tabular}" in latex
+
+
+def test_run_metrics_cover_every_run(smoke_study, smoke_config):
+    runs = pd.read_parquet(smoke_study / grid.RUN_METRICS)
+    assert _dtypes(runs) == RUN_METRICS_DTYPES
+    keys = grid.study_runs(smoke_config)
+    assert len(runs) == len(keys)
+    found = {(r.env, r.expert_level, r.source, r.method, grid.NO_ALPHA if math.isnan(r.alpha) else f"{r.alpha:g}",
+              r.seed) for r in runs.itertuples()}
+    assert found == {(k.env, k.level, k.source, k.method, k.alpha, k.seed) for k in keys}
+    assert (runs["max_drop"] <= 0).all() and (runs["dip_area"] >= 0).all()
+    assert (runs["recovered"] == runs["recovery_steps"].notna()).all()
+    assert (runs["recovery_steps"].dropna() >= 0).all() and (runs["long_term_risk"] >= 0).all()
+    warm = runs[runs["method"] != "td3"]
+    pre_policy = smoke_config["phases"]["collection_steps"] + smoke_config["phases"]["critic_only_steps"]
+    assert (warm["policy_start"] == pre_policy).all()
+    assert (runs.loc[runs["method"] == "td3", "policy_start"] == smoke_config["td3"]["random_steps"]).all()
+
+
+def test_comparisons_pair_every_method_with_ws_td3(smoke_study, smoke_config):
+    table = pd.read_parquet(smoke_study / grid.COMPARISONS)
+    assert _dtypes(table) == COMPARISON_DTYPES
+    groups = {(k.env, k.level, k.source, k.method, k.alpha) for k in grid.warmstart_runs(smoke_config)
+              if k.method != "ws_td3"}
+    found = {(r.env, r.expert_level, r.source, r.method, grid.NO_ALPHA if math.isnan(r.alpha) else f"{r.alpha:g}")
+             for r in table.itertuples()}
+    assert found == groups
+    assert (table.groupby(["env", "expert_level", "source", "method", "alpha"], dropna=False).size() == 4).all()
+    assert (table["reference"] == "ws_td3").all() and (table["n_pairs"] == len(smoke_config["seeds"])).all()
+    assert table["prob_greater"].between(0, 1).all() and (table["ci_low"] <= table["ci_high"]).all()
+
+
+def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
+    table = pd.read_parquet(smoke_study / grid.FINDINGS)
+    assert _dtypes(table) == FINDINGS_DTYPES
+    assert set(table["verdict"]) <= {"supported", "contradicted", "inconclusive"}
+    panels = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3"}
+    claims = {panel: set(group["claim"]) for panel, group in table.groupby(["env", "expert_level", "source"])}
+    assert set(claims) == panels
+    for (env, _, _), found in claims.items():
+        expected = {"a", "c", "d", "f"} | ({"b", "e"} if not grid.is_scripted(smoke_config, env) else set())
+        if env in smoke_config["diagnostics"]["envs"]:
+            expected.add("g")
+        assert found == expected, (env, found)
+    text = (smoke_study / grid.FINDINGS_MD).read_text()
+    assert "supported" in text and "contradicted" in text and "inconclusive" in text  # the rule is stated
+    assert text.count("\n| ") == len(table) + 1
+
+
+def test_perturbation_starts_where_every_other_method_starts(smoke_study, smoke_config):
+    curves = pd.read_parquet(smoke_study / grid.CURVES)
+    start = curves[curves["step"] == 0]
+    checked = 0
+    for key in grid.warmstart_runs(smoke_config):
+        if key.method != "perturbation":
+            continue
+        same_run = (start["env"] == key.env) & (start["expert_level"] == key.level) & (start["seed"] == key.seed)
+        mine = start.loc[same_run & (start["method"] == "perturbation"), "return_mean"]
+        reference = start.loc[same_run & (start["method"] == "ws_td3"), "return_mean"]
+        assert mine.tolist() == reference.tolist()
+        checked += 1
+    assert checked
+
+
+def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, tmp_path):
+    import zipfile
+
+    report = tmp_path / "report.zip"
+    snakemake(smoke_study, "--report", str(report), "--configfile", str(SMOKE_CONFIG))
+    from collections import Counter
+
+    with zipfile.ZipFile(report) as archive:
+        names = archive.namelist()
+        html = archive.read(next(n for n in names if n.endswith("report.html"))).decode()
+    expected = [*grid.figure_paths(smoke_config), *grid.diagnostic_figure_paths(smoke_config),
+                grid.TABLE_ONE.format(fmt="csv"), grid.FINDINGS_MD]
+    found = Counter(Path(name).name for name in names)  # the report keeps each file under a hashed folder
+    assert not Counter(Path(path).name for path in expected) - found
+    for env in smoke_config["diagnostics"]["envs"]:
+        assert env in html  # the diagnostics figures are grouped by env
 
 
 def test_methods_of_the_study_are_registered(smoke_config):

@@ -6,8 +6,8 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, td3, demonstrations, bc, envs, methods,
-           diagnostics]
+required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, statistics, td3, demonstrations, bc,
+           envs, methods, diagnostics]
 definitions:
   positive_int: {type: integer, minimum: 1}
   non_negative_int: {type: integer, minimum: 0}
@@ -62,6 +62,20 @@ properties:
       on_divergence:
         description: "fail: the job fails naming run, step and quantity; record: the run ends there, its curve has diverged_at"
         enum: [fail, record]
+  statistics:
+    description: intervals over seeds (scipy.stats.bootstrap) and the verdicts of results/findings.md
+    type: object
+    additionalProperties: false
+    required: [confidence, resamples, method, seed, min_seeds]
+    properties:
+      confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "level of every interval"}
+      resamples: {type: integer, minimum: 100, description: "bootstrap resamples per interval"}
+      method: {enum: [percentile, basic, BCa], description: "scipy.stats.bootstrap's interval method"}
+      seed: {$ref: "#/definitions/non_negative_int", description: "seed of every resampling"}
+      min_seeds:
+        description: a finding with fewer seeds is inconclusive whatever its interval
+        type: integer
+        minimum: 2
   td3:
     description: TD3 hyperparameters, shared by experts, the from-scratch baseline and every off-policy method
     type: object

@@ -39,10 +39,14 @@ DIAGNOSE_TABLE = DIAGNOSE_DIR + "/{table}.parquet"
 LOGS = "data/logs"
 
 RESULTS_DIR = "results"
-CURVES, SUMMARY, FIGURES_DIR, TABLES_DIR, DIAGNOSTICS_DIR = _files(
-    RESULTS_DIR, "curves.parquet", "summary.parquet", "figures", "tables", "diagnostics")
+AGGREGATES = ("curves", "summary", "run_metrics", "comparisons")  # what `aggregate` writes, as .parquet
+CURVES, SUMMARY, RUN_METRICS, COMPARISONS = _files(RESULTS_DIR, *(f"{name}.parquet" for name in AGGREGATES))
+FINDINGS_MD, FINDINGS, FINDINGS_CONFIG, REPORT = _files(RESULTS_DIR, "findings.md", "findings.parquet",
+                                                        "findings.config.yaml", "report.zip")
+FIGURES_DIR, TABLES_DIR, DIAGNOSTICS_DIR = _files(RESULTS_DIR, "figures", "tables", "diagnostics")
 ENV_RESULTS_DIR = "results/envs/{env}"
-ENV_CURVES, ENV_SUMMARY = _files(ENV_RESULTS_DIR, "curves.parquet", "summary.parquet")
+ENV_CURVES, ENV_SUMMARY, ENV_RUN_METRICS, ENV_COMPARISONS = _files(
+    ENV_RESULTS_DIR, *(f"{name}.parquet" for name in AGGREGATES))
 FIGURE = FIGURES_DIR + "/{name}.png"
 TABLE_FORMATS = ("md", "tex", "csv")
 TABLE_ONE = TABLES_DIR + "/table1.{fmt}"
@@ -139,6 +143,13 @@ def method_options(config: dict, method: str) -> dict:
 def method_seeds(config: dict, method: str) -> list[int]:
     """The seeds a method runs: its own `seeds` when configured, else the study's."""
     return list(config["methods"][method].get("seeds", config["seeds"]))
+
+
+def policy_start(config: dict, method: str) -> int:
+    """Env steps a run of `method` takes before its first policy update (its risk is counted from there)."""
+    if methods.get(method).from_scratch:
+        return config["td3"]["random_steps"]
+    return config["phases"]["collection_steps"] + config["phases"]["critic_only_steps"]
 
 
 def baseline_method() -> str:
@@ -370,6 +381,14 @@ def diagnostics_result_paths() -> list[str]:
     return [DIAGNOSTICS_TABLE.format(table=name) for name in DIAGNOSTIC_TABLES]
 
 
+def aggregate_paths(env: str | None = None) -> list[str]:
+    """The tables `aggregate` writes, of the whole study or of one env."""
+    paths = [CURVES, SUMMARY, RUN_METRICS, COMPARISONS]
+    if env is None:
+        return paths
+    return [p.format(env=env) for p in (ENV_CURVES, ENV_SUMMARY, ENV_RUN_METRICS, ENV_COMPARISONS)]
+
+
 def run_checkpoint_paths(config: dict) -> list[str]:
     """Every warm-start run's analysis checkpoints (targets: a changed checkpoint_steps reruns the runs)."""
     steps = config["diagnostics"]["checkpoint_steps"]
@@ -377,6 +396,6 @@ def run_checkpoint_paths(config: dict) -> list[str]:
 
 
 def all_targets(config: dict) -> list[str]:
-    """What `snakemake` builds by default: every table and figure of the study."""
-    return [CURVES, SUMMARY, *figure_paths(config), *table_paths(), *diagnostic_figure_paths(config),
-            *diagnostics_result_paths(), *run_checkpoint_paths(config)]
+    """What `snakemake` builds by default: every table, figure and finding of the study."""
+    return [*aggregate_paths(), FINDINGS_MD, FINDINGS, *figure_paths(config), *table_paths(),
+            *diagnostic_figure_paths(config), *diagnostics_result_paths(), *run_checkpoint_paths(config)]

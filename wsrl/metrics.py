@@ -1,25 +1,35 @@
-"""Study metrics: the across-seed mean curve, max drop / max performance, VaR / CVaR, Pareto front.
+"""Study metrics: per run, per group (with bootstrap intervals over seeds), and paired by seed.
 
 Definitions (README "Metrics"):
-  m_t              mean over seeds of the evaluation return at evaluation t
+  m_t              mean over seeds of the evaluation return at evaluation t (steps every seed has)
   max drop         -(m_0 - min_t m_t), so 0 is best and more negative is worse
   max performance  max_t m_t
   Min / Max / Avg  min, max and mean of m_t
   VaR_q, CVaR_q    short-term risk (Chan et al. 2020): over the per-evaluation differences
-                   d_t = R_{t+1} - R_t of each run, pooled over seeds, VaR_q is the (1 - q)
-                   quantile of d and CVaR_q the mean of the d at or below it
+                   d_t = R_{t+1} - R_t of each run from the last evaluation before its first
+                   policy update on, pooled over seeds, VaR_q is the (1 - q) quantile of d
+                   and CVaR_q the mean of the d at or below it
+Per run (run_metrics): the same on the run's own curve R_t, plus recovery steps, dip area
+and Chan et al.'s short- and long-term risk across time. Every group value comes with a
+bootstrap interval over its seeds (wsrl.statistics), and every method is compared with
+ws_td3 seed by seed (comparisons).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
-from wsrl.tables import QUANTILES, SUMMARY, typed_frame
+from wsrl.statistics import Bootstrap, probability_greater
+from wsrl.tables import COMPARISONS, QUANTILES, RUN_METRICS, SUMMARY, SUMMARY_VALUES, typed_frame
 
 GROUP = ["env", "expert_level", "source", "method", "alpha"]
+CHAN_ALPHA = 0.05  # the tail of Chan et al.'s risk across time
 
 
+# --- one sample --------------------------------------------------------------------------------------------
 def value_at_risk(differences: np.ndarray, q: float) -> tuple[float, float]:
     """(VaR_q, CVaR_q) of a 1-D sample, q in percent (95 -> the 5% quantile)."""
     d = np.asarray(differences, dtype=np.float64)
@@ -27,6 +37,17 @@ def value_at_risk(differences: np.ndarray, q: float) -> tuple[float, float]:
         return float("nan"), float("nan")
     var = float(np.quantile(d, 1.0 - q / 100.0))
     return var, float(d[d <= var].mean())
+
+
+def tail_mean(values: np.ndarray, alpha: float, lower: bool) -> float:
+    """CVaR at `alpha` as Chan et al.'s code computes it: the mean of the values at or beyond the
+    alpha (lower tail) or 1 - alpha (upper tail) quantile."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size == 0:
+        return float("nan")
+    if lower:
+        return float(v[v <= np.quantile(v, alpha)].mean())
+    return float(v[v >= np.quantile(v, 1.0 - alpha)].mean())
 
 
 def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -43,6 +64,55 @@ def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return front
 
 
+def evaluation_steps(config: dict) -> list[int]:
+    """The evaluation schedule of every run of the study: step 0, then every `every_steps` to total_steps."""
+    return list(range(0, config["phases"]["total_steps"] + 1, config["evaluation"]["every_steps"]))
+
+
+def risk_window_start(steps: np.ndarray, policy_start: int) -> int:
+    """Index of the last evaluation before the run's first policy update: its risk counts from there."""
+    before = np.flatnonzero(np.asarray(steps) <= policy_start)
+    return int(before[-1]) if before.size else 0
+
+
+# --- one run ----------------------------------------------------------------------------------------------
+def run_metrics(run: pd.DataFrame, policy_start: int) -> dict:
+    """The metrics of one run's own curve (README "Metrics"); `policy_start` is its first policy step."""
+    run = run.sort_values("step")
+    steps, returns = run["step"].to_numpy(), run["return_mean"].to_numpy(dtype=np.float64)
+    r0 = returns[0]
+    policy = steps > policy_start
+    below = policy & (returns < r0)
+    if not below.any():
+        recovery, recovered = 0.0, True
+    else:
+        back = (steps > steps[np.argmax(below)]) & (returns >= r0)
+        recovered = bool(back.any())
+        recovery = float(steps[np.argmax(back)] - policy_start) if recovered else float("nan")
+    w = risk_window_start(steps, policy_start)
+    window_steps, window = steps[w:], returns[w:]
+    differences = np.diff(window)
+    row = {
+        "policy_start": policy_start,
+        "n_evaluations": len(steps),
+        "initial_return": r0,
+        "min_return": returns.min(),
+        "max_return": returns.max(),
+        "avg_return": returns.mean(),
+        "max_drop": returns.min() - r0,
+        "max_performance": returns.max(),
+        "recovery_steps": recovery,
+        "recovered": recovered,
+        "dip_area": float(np.maximum(0.0, r0 - returns[policy]).mean()) if policy.any() else float("nan"),
+        "short_term_risk": tail_mean(differences / np.diff(window_steps), CHAN_ALPHA, lower=True),
+        "long_term_risk": tail_mean(np.maximum.accumulate(window) - window, CHAN_ALPHA, lower=False),
+    }
+    for q in QUANTILES:
+        row[f"var_{q:g}"], row[f"cvar_{q:g}"] = value_at_risk(differences, q)
+    return row
+
+
+# --- one group of runs (a method x α over its seeds) ----------------------------------------------------------
 def mean_curve(group: pd.DataFrame) -> pd.Series:
     """m_t: the across-seed mean return at each evaluation step every seed has.
 
@@ -50,43 +120,123 @@ def mean_curve(group: pd.DataFrame) -> pd.Series:
     counts the scheduled evaluations m_t lacks (n_evaluations_dropped) and the runs that
     diverged (n_diverged).
     """
+    return returns_matrix(group).mean(axis=1)
+
+
+def returns_matrix(group: pd.DataFrame) -> pd.DataFrame:
+    """Returns of a group's runs: one column per seed, one row per step every seed has."""
     table = group.pivot_table(index="step", columns="seed", values="return_mean", aggfunc="first")
-    return table.dropna().mean(axis=1).sort_index()
+    return table.dropna().sort_index()
 
 
-def run_differences(group: pd.DataFrame) -> np.ndarray:
-    """d_t = R_{t+1} - R_t within each run, pooled over the group's seeds."""
-    parts = [np.diff(run.sort_values("step")["return_mean"].to_numpy()) for _, run in group.groupby("seed")]
-    return np.concatenate(parts) if parts else np.array([])
+@dataclass(frozen=True)
+class GroupCurves:
+    """A group's runs on the steps every seed has: R[seed, t], and the risk window's first index."""
+
+    steps: np.ndarray
+    returns: np.ndarray  # [seeds, steps]
+    window: int
+
+    @classmethod
+    def of(cls, group: pd.DataFrame, policy_start: int) -> GroupCurves:
+        table = returns_matrix(group)
+        steps = table.index.to_numpy()
+        return cls(steps, table.to_numpy(dtype=np.float64).T, risk_window_start(steps, policy_start))
+
+    def values(self, index: np.ndarray) -> np.ndarray:
+        """SUMMARY_VALUES of the runs picked by `index` ([..., n] seeds): shape [values, ...]."""
+        picked = self.returns[index]  # [..., n, T]
+        m = picked.mean(axis=-2)
+        initial, low, high = m[..., 0], m.min(axis=-1), m.max(axis=-1)
+        out = [initial, low, high, m.mean(axis=-1), low - initial, high]
+        pooled = np.diff(picked[..., self.window:], axis=-1).reshape(*index.shape[:-1], -1)
+        var, cvar = [], []
+        for q in QUANTILES:
+            if pooled.shape[-1] == 0:
+                var.append(np.full(index.shape[:-1], np.nan))
+                cvar.append(np.full(index.shape[:-1], np.nan))
+                continue
+            v = np.quantile(pooled, 1.0 - q / 100.0, axis=-1)
+            tail = pooled <= v[..., None]
+            var.append(v)
+            cvar.append(np.where(tail, pooled, 0.0).sum(axis=-1) / tail.sum(axis=-1))
+        return np.stack(out + var + cvar)
 
 
-def evaluation_steps(config: dict) -> list[int]:
-    """The evaluation schedule of every run of the study: step 0, then every `every_steps` to total_steps."""
-    return list(range(0, config["phases"]["total_steps"] + 1, config["evaluation"]["every_steps"]))
+def _key(keys) -> str:
+    return "|".join(map(str, keys))
 
 
-def summarise(curves: pd.DataFrame, scheduled_steps: list[int]) -> pd.DataFrame:
-    """One row per group (GROUP): the metrics of its across-seed mean curve, and what it lacks."""
+def summarise(curves: pd.DataFrame, scheduled_steps: list[int], policy_starts: dict[str, int],
+              bootstrap: Bootstrap) -> pd.DataFrame:
+    """One row per group (GROUP): the metrics of its across-seed mean curve with their intervals, and
+    what it lacks. `policy_starts` maps a method to its first policy step."""
     rows = []
     for keys, group in curves.groupby(GROUP, dropna=False, sort=True, observed=True):
-        m = mean_curve(group)
-        if m.empty:
-            raise ValueError(f"runs of {dict(zip(GROUP, keys))} share no evaluation step")
-        d = run_differences(group)
         row = dict(zip(GROUP, keys))
+        runs = GroupCurves.of(group, policy_starts[row["method"]])
+        if runs.steps.size == 0:
+            raise ValueError(f"runs of {row} share no evaluation step")
+        point, low, high = bootstrap.interval(runs.returns.shape[0], runs.values, _key(keys))
         row.update(
             n_seeds=group["seed"].nunique(),
             n_diverged=int(group.groupby("seed")["diverged_at"].first().notna().sum()),
-            n_evaluations=len(m),
-            n_evaluations_dropped=len(set(scheduled_steps) - set(m.index)),
-            initial_return=m.iloc[0],
-            min_return=m.min(),
-            max_return=m.max(),
-            avg_return=m.mean(),
-            max_drop=-(m.iloc[0] - m.min()),
-            max_performance=m.max(),
+            n_evaluations=len(runs.steps),
+            n_evaluations_dropped=len(set(scheduled_steps) - set(runs.steps)),
         )
-        for q in QUANTILES:
-            row[f"var_{q:g}"], row[f"cvar_{q:g}"] = value_at_risk(d, q)
+        for name, p, lo, hi in zip(SUMMARY_VALUES, point, low, high):
+            row.update({name: p, f"{name}_ci_low": lo, f"{name}_ci_high": hi})
         rows.append(row)
     return typed_frame(rows, SUMMARY)
+
+
+def run_table(curves: pd.DataFrame, policy_starts: dict[str, int]) -> pd.DataFrame:
+    """run_metrics of every run: one row per (GROUP, seed)."""
+    rows = []
+    for keys, run in curves.groupby([*GROUP, "seed"], dropna=False, sort=True, observed=True):
+        identity = dict(zip([*GROUP, "seed"], keys))
+        rows.append({**identity, "diverged_at": run["diverged_at"].iloc[0],
+                     **run_metrics(run, policy_starts[identity["method"]])})
+    return typed_frame(rows, RUN_METRICS)
+
+
+# --- paired comparisons against the reference warm start ------------------------------------------------------
+# metric -> which way is better
+COMPARED = {"max_drop": "higher", "max_performance": "higher", "recovery_steps": "lower", "dip_area": "lower"}
+
+
+def compare(runs: pd.DataFrame, reference: str, censored_recovery: float, bootstrap: Bootstrap) -> pd.DataFrame:
+    """Every group against `reference` of the same env, level and source, paired by seed.
+
+    A run that never recovers counts as `censored_recovery` steps (beyond the end of the run).
+    """
+    runs = runs.assign(recovery_steps=runs["recovery_steps"].fillna(censored_recovery))
+    rows = []
+    where = ["env", "expert_level", "source"]
+    for keys, group in runs.groupby(GROUP, dropna=False, sort=True, observed=True):
+        row = dict(zip(GROUP, keys))
+        if row["method"] == reference:
+            continue
+        base = runs[(runs[where] == pd.Series({k: row[k] for k in where})).all(axis=1)
+                    & (runs["method"] == reference)]
+        if base.empty:
+            continue  # TD3 from scratch has no warm start to be compared with
+        x = group.set_index("seed")
+        y = base.set_index("seed")
+        seeds = sorted(set(x.index) & set(y.index))
+        x, y = x.loc[seeds], y.loc[seeds]
+        differences = np.stack([(x[m] - y[m]).to_numpy(dtype=np.float64) for m in COMPARED])  # [metrics, n]
+        point, low, high = bootstrap.interval(len(seeds), lambda index, d=differences: d[:, index].mean(axis=-1),
+                                              _key([*keys, "vs", reference]))
+        for i, (metric, better) in enumerate(COMPARED.items()):
+            greater = probability_greater(x[metric], y[metric])
+            rows.append({**row, "reference": reference, "metric": metric, "better": better, "n_pairs": len(seeds),
+                         "n_censored": int((~x["recovered"] | ~y["recovered"]).sum()) if metric == "recovery_steps"
+                         else 0,
+                         "n_diverged": int(x["diverged_at"].notna().sum()),
+                         "n_diverged_reference": int(y["diverged_at"].notna().sum()),
+                         "mean_difference": point[i], "ci_low": low[i], "ci_high": high[i],
+                         "prob_greater": greater,
+                         "prob_improvement": greater if better == "higher" else 1.0 - greater})
+    return typed_frame(rows, COMPARISONS)
+

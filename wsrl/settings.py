@@ -90,4 +90,15 @@ def diagnose(config: dict, env: str) -> dict:
 
 @_canonical
 def aggregate(config: dict) -> dict:
-    return {"total_steps": config["phases"]["total_steps"]}
+    return {"phases": config["phases"], "evaluation_every": config["evaluation"]["every_steps"],
+            "random_steps": config["td3"]["random_steps"], "statistics": config["statistics"]}
+
+
+@_canonical
+def findings(config: dict) -> dict:
+    return {**aggregate(config), "diagnosed": [run.fields for run in grid.diagnosed_runs(config)]}
+
+
+@_canonical
+def plot(config: dict) -> dict:
+    return {"statistics": config["statistics"]}  # the learning curves' bands

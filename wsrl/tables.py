@@ -35,6 +35,18 @@ CURVE = {**RUN_IDENTITY, **EVALUATION, **RUN_STATUS}
 
 QUANTILES = (95.0, 99.0, 99.9)
 
+# The values of a group (a method x α over its seeds), each with a bootstrap interval over seeds.
+SUMMARY_VALUES = (
+    "initial_return",  # m_0, the mean curve at step 0
+    "min_return",
+    "max_return",
+    "avg_return",
+    "max_drop",  # -(m_0 - min_t m_t), <= 0, 0 is best
+    "max_performance",  # max_t m_t
+    *(f"var_{q:g}" for q in QUANTILES),  # over the differences from the last pre-policy evaluation on
+    *(f"cvar_{q:g}" for q in QUANTILES),
+)
+
 SUMMARY = {
     "env": "string",
     "expert_level": "string",
@@ -45,14 +57,58 @@ SUMMARY = {
     "n_diverged": "int64",  # runs of the group that diverged (diverged_at set): they end early
     "n_evaluations": "int64",  # evaluations of the across-seed mean curve (steps every seed has)
     "n_evaluations_dropped": "int64",  # scheduled evaluations m_t lacks (some seed diverged before them)
-    "initial_return": "float64",  # m_0, the mean curve at step 0
+    **{f"{name}{suffix}": "float64" for name in SUMMARY_VALUES for suffix in ("", "_ci_low", "_ci_high")},
+}
+
+# One row per run, from its own curve (README "Metrics").
+RUN_METRICS = {
+    **RUN_IDENTITY,
+    "diverged_at": "Int64",
+    "policy_start": "int64",  # env steps before its first policy update
+    "n_evaluations": "int64",
+    "initial_return": "float64",  # R_0
     "min_return": "float64",
     "max_return": "float64",
     "avg_return": "float64",
-    "max_drop": "float64",  # -(m_0 - min_t m_t), <= 0, 0 is best
-    "max_performance": "float64",  # max_t m_t
-    **{f"var_{q:g}": "float64" for q in QUANTILES},
-    **{f"cvar_{q:g}": "float64" for q in QUANTILES},
+    "max_drop": "float64",  # min_t R_t - R_0
+    "max_performance": "float64",  # max_t R_t
+    "recovery_steps": "float64",  # steps from policy_start until R_t >= R_0 again (0: never below; NaN: never back)
+    "recovered": "bool",
+    "dip_area": "float64",  # mean over policy-phase evaluations of max(0, R_0 - R_t)
+    **{f"{kind}_{q:g}": "float64" for kind in ("var", "cvar") for q in QUANTILES},
+    "short_term_risk": "float64",  # Chan et al.: CVaR 5% of the lower tail of dR/dsteps (return per env step)
+    "long_term_risk": "float64",  # Chan et al.: CVaR 5% of the worst tail of the drawdown (return units)
+}
+
+# Every method x α against ws_td3 of the same env, level and source, paired by seed: one row per metric.
+COMPARISONS = {
+    "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
+    "reference": "string",  # the method compared with (ws_td3)
+    "metric": "string",  # max_drop, max_performance, recovery_steps, dip_area (of run_metrics)
+    "better": "string",  # higher | lower
+    "n_pairs": "int64",  # seeds both groups ran
+    "n_censored": "int64",  # pairs with a run that never recovered (counted as recovering just after the end)
+    "n_diverged": "int64",
+    "n_diverged_reference": "int64",
+    "mean_difference": "float64",  # mean over pairs of (method - reference)
+    "ci_low": "float64",
+    "ci_high": "float64",
+    "prob_greater": "float64",  # P(X > Y) + P(X = Y)/2, the Mann-Whitney U over n_x n_y
+    "prob_improvement": "float64",  # the same in the better direction
+}
+
+# The paper's claims, computed (results/findings.md says each rule).
+FINDINGS = {
+    "claim": "string",  # a ... g
+    "statement": "string",
+    "env": "string", "expert_level": "string", "source": "string",
+    "method": "string", "alpha": "float64",
+    "quantity": "string",  # what the verdict is about
+    "value": "float64", "ci_low": "float64", "ci_high": "float64",
+    "threshold": "float64",
+    "expected": "string",  # the paper's direction: ">" or "<" than the threshold, or "share"
+    "n_seeds": "int64",
+    "verdict": "string",  # supported | contradicted | inconclusive
 }
 
 

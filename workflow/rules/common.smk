@@ -67,3 +67,8 @@ def fig7_inputs(wildcards):
     runs = grid.diagnosed_runs(STUDY, env=wildcards.env, source=wildcards.source)
     return [*grid.diagnostic_table_paths(STUDY, env=wildcards.env, source=wildcards.source),
             *[run.reference_run.curve for run in runs]]
+
+
+def reported(path, name, category, subcategory=None):
+    """An output shown in `snakemake --report`, with the caption workflow/report/<name>.rst."""
+    return report(path, caption=f"../report/{name}.rst", category=category, subcategory=subcategory)

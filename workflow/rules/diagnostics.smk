@@ -41,7 +41,8 @@ rule diagnostic_figures:
     input:
         lambda w: grid.diagnostic_table_paths(STUDY, env=w.env, level=w.level, source=w.source),
     output:
-        expand(grid.DIAGNOSTIC_FIGURE, name=grid.LEVEL_FIGURES, allow_missing=True),
+        [reported(grid.DIAGNOSTIC_FIGURE.replace("{name}", name), name, "{env}", "expert {level}, {source}")
+         for name in grid.LEVEL_FIGURES],
     log:
         log_file("diagnostic_figures/{env}/{level}/{source}"),
     shell:
@@ -54,7 +55,7 @@ rule diagnostic_fig7:
     input:
         fig7_inputs,
     output:
-        grid.FIG7,
+        reported(grid.FIG7, "fig7_action_gradient_norm", "{env}", "every level, {source}"),
     log:
         log_file("diagnostic_figures/{env}/{source}/fig7"),
     shell:

@@ -2,12 +2,11 @@
 
 
 rule aggregate:
-    """Every run -> results/curves.parquet (one row per run x evaluation) and results/summary.parquet."""
+    """Every run -> results/{curves,summary,run_metrics,comparisons}.parquet (README "Outputs")."""
     input:
         [key.curve for key in grid.study_runs(STUDY)],
     output:
-        curves=grid.CURVES,
-        summary=grid.SUMMARY,
+        grid.aggregate_paths(),
         config=grid.recorded_config(grid.RESULTS_DIR),
     params:
         settings=settings.aggregate(STUDY),
@@ -24,8 +23,10 @@ rule aggregate_env:
     input:
         lambda w: [key.curve for key in grid.study_runs(STUDY, env=w.env)],
     output:
-        curves=grid.ENV_CURVES,
-        summary=grid.ENV_SUMMARY,
+        grid.ENV_CURVES,
+        grid.ENV_SUMMARY,
+        grid.ENV_RUN_METRICS,
+        grid.ENV_COMPARISONS,
         config=grid.recorded_config(grid.ENV_RESULTS_DIR),
     params:
         settings=settings.aggregate(STUDY),
@@ -35,14 +36,33 @@ rule aggregate_env:
         "python -m wsrl aggregate --env {wildcards.env} > {log} 2>&1"
 
 
+rule findings:
+    """The paper's claims, computed: results/findings.md and results/findings.parquet."""
+    input:
+        grid.aggregate_paths(),
+        grid.DIAGNOSTICS_TABLE.format(table="q_percentiles") if grid.diagnosed_runs(STUDY) else [],
+    output:
+        md=reported(grid.FINDINGS_MD, "findings", "Findings"),
+        table=grid.FINDINGS,
+        config=grid.FINDINGS_CONFIG,
+    params:
+        settings=settings.findings(STUDY),
+    log:
+        log_file("findings/all"),
+    shell:
+        "python -m wsrl findings > {log} 2>&1"
+
+
 rule plot:
     """The paper's figures (PNG) and Table I (Markdown, LaTeX, CSV)."""
     input:
         grid.CURVES,
         grid.SUMMARY,
+    params:
+        settings=settings.plot(STUDY),
     output:
-        grid.figure_paths(STUDY),
-        grid.table_paths(),
+        [reported(grid.FIGURE.format(name=name), name, "Figures (every env)") for name in grid.figure_names(STUDY)],
+        [reported(path, "table1", "Table I") if path.endswith(".csv") else path for path in grid.table_paths()],
         config=grid.recorded_config(grid.FIGURES_DIR),
     log:
         log_file("plot/all"),

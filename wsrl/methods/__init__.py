@@ -32,8 +32,9 @@ class Method:
     alpha_domain: dict = field(default_factory=dict)
     # JSON-schema properties of the method's own options (all required in the config).
     options: dict = field(default_factory=dict)
-    # True when the method changes the critic's update (or the collection policy) before the
-    # policy phase: then its collection and critic-only phases cannot be shared with ws_td3's.
+    # True when the method's agent differs from TD3's before the policy phase (its critic update,
+    # its collection policy, or its networks' initialisation): then its collection and
+    # critic-only phases cannot be shared with ws_td3's.
     changes_pretraining: bool = False
     # True for TD3 from scratch: its runs are the expert-training runs (no behavioural policy).
     from_scratch: bool = False

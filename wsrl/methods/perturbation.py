@@ -5,8 +5,8 @@ second network ξ learns a bounded correction of its action,
 
 trained to maximise Q1(s, π(s)); TD3's target uses the target copy of the same policy,
 behavioural action + target perturbation. Changes relative to TD3: `make_actor` (what the
-actor is). The perturbation is random at first, so the collection phase differs from
-ws_td3's and the run has its own pretraining.
+actor is). ξ starts at 0, so π = π_β at step 0 and through the frozen phases; the run keeps
+its own pretraining (its agent draws its networks' initial weights in another order).
 """
 
 import torch
@@ -22,6 +22,10 @@ class PerturbedActor(nn.Module):
         super().__init__()
         self.behaviour = Actor(obs_dim, act_dim, hidden, action_low, action_high).requires_grad_(False)
         self.perturbation = mlp([obs_dim + act_dim, *hidden, act_dim])
+        # ξ starts at exactly 0 (its output layer zero), so π = π_β at step 0 and the drop is measured
+        # from the same start as every other method; the output layer's gradient is not zero.
+        torch.nn.init.zeros_(self.perturbation[-1].weight)
+        torch.nn.init.zeros_(self.perturbation[-1].bias)
         self.bound = bound
 
     def perturb(self, obs, behaviour_action):

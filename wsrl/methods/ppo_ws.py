@@ -3,11 +3,16 @@
 A Gaussian policy N(μ(s), diag σ²) whose mean μ is the behavioural actor (same architecture,
 its weights loaded), a state-independent log σ, and a fresh value function. PPO with the
 usual MuJoCo settings (clipped surrogate 0.2, GAE λ 0.95, 2048-step rollouts, 10 epochs of
-minibatches of 64, Adam 3e-4 annealed, value clipping, advantage normalisation, gradient
-norm 0.5), all read from config. For a comparison on equal terms with the off-policy runs,
-it follows the same phases: no updates while collecting, value-function updates only in
-the critic-only phase, PPO from the policy phase on. Evaluation is deterministic (the mean).
-Time-limit truncations bootstrap from V(final observation); only terminations end returns.
+minibatches of 64, Adam 3e-4, advantage normalisation, gradient norm 0.5), all read from
+config. For a comparison on equal terms with the off-policy runs, it follows the same
+phases: no updates while collecting, value-function updates only in the critic-only phase,
+PPO from the first step of the policy phase on. Rollouts end at the phase boundaries, so the
+rollout that ends at the first policy step (collected by the unchanged behavioural policy,
+hence on-policy) gives the first policy update, and the learning rate is annealed over the
+policy phase only. Value clipping is an option (`clip_value_loss`): at 0.2 on unscaled MuJoCo
+returns it lets V move about 0.2 per sample and rollout, so V cannot fit its targets (README
+"Methods"). Evaluation is deterministic (the mean). Time-limit truncations bootstrap from
+V(final observation); only terminations end returns.
 
 This is not a TD3 variant: the method supplies its own `runner`.
 """
@@ -37,7 +42,8 @@ OPTIONS = {
     "gae_lambda": {"type": "number", "minimum": 0, "maximum": 1},
     "discount": {"type": "number", "minimum": 0, "maximum": 1},
     "lr": {"type": "number", "exclusiveMinimum": 0},
-    "anneal_lr": {"type": "boolean"},
+    "anneal_lr": {"type": "boolean", "description": "anneal the lr linearly to 0 over the policy phase"},
+    "clip_value_loss": {"type": "boolean", "description": "clip V's change per update at `clip` (CleanRL's default)"},
     "value_coef": {"type": "number", "minimum": 0},
     "entropy_coef": {"type": "number", "minimum": 0},
     "max_grad_norm": {"type": "number", "exclusiveMinimum": 0},
@@ -82,8 +88,11 @@ class PPOAgent:
                 idx = order[start:start + o["minibatch_size"]]
                 obs, returns, old_values = rollout["obs"][idx], rollout["returns"][idx], rollout["values"][idx]
                 value = self.value(obs).squeeze(-1)
-                clipped = old_values + (value - old_values).clamp(-o["clip"], o["clip"])
-                value_loss = 0.5 * torch.maximum((value - returns).square(), (clipped - returns).square()).mean()
+                value_loss = (value - returns).square()
+                if o["clip_value_loss"]:
+                    clipped = old_values + (value - old_values).clamp(-o["clip"], o["clip"])
+                    value_loss = torch.maximum(value_loss, (clipped - returns).square())
+                value_loss = 0.5 * value_loss.mean()
                 loss = o["value_coef"] * value_loss
                 if train_policy:
                     dist = self.policy.distribution(obs)
@@ -142,14 +151,14 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
               f"± {rows[-1]['return_std']:7.1f}  value-loss {rows[-1]['critic_loss']:10.4g}", flush=True)
 
     obs, _ = env.reset(seed=training_seed(seed, START_STREAM))
-    step, updates_total = 0, math.ceil(phases.total / options["rollout_steps"])
+    step, policy_updates = 0, 0
+    boundaries = (phases.collection_end, phases.critic_only_end, phases.total)
+    policy_updates_total = math.ceil((phases.total - phases.critic_only_end) / options["rollout_steps"])
     evaluate(0)
-    for update in range(updates_total):
-        if options["anneal_lr"]:
-            for group in agent.optimizer.param_groups:
-                group["lr"] = options["lr"] * (1.0 - update / updates_total)
+    while step < phases.total:
+        rollout_end = min(step + options["rollout_steps"], min(b for b in boundaries if b > step))
         buffers = {k: [] for k in ("obs", "actions", "log_probs", "rewards", "terminated", "ends", "final_obs")}
-        for _ in range(min(options["rollout_steps"], phases.total - step)):
+        while step < rollout_end:
             obs_t = torch.as_tensor(obs, dtype=torch.float32, device=agent.device)
             with torch.no_grad():
                 dist = agent.policy.distribution(obs_t)
@@ -166,6 +175,11 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
                 evaluate(step)
             if step in checkpoint_steps:
                 save_checkpoint(step, agent.policy.state_dict(), agent.value.state_dict())
+        # The update after a rollout is that of the phase the next step is in: the rollout ending at the
+        # first policy step gives the first policy update. Nothing follows the last rollout.
+        phase = phases.phase(step) if step < phases.total else None
+        if phase in (None, COLLECTION):
+            continue
         arrays = {key: np.asarray(items, np.float32) for key, items in buffers.items()}
         tensors = {key: torch.as_tensor(array, device=agent.device) for key, array in arrays.items()}
         with torch.no_grad():
@@ -176,12 +190,14 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
         advantages_t = torch.as_tensor(advantages, device=agent.device)
         rollout = {"obs": tensors["obs"], "actions": tensors["actions"], "log_probs": tensors["log_probs"],
                    "values": values, "advantages": advantages_t, "returns": advantages_t + values}
-        phase = phases.phase(step - 1)
-        if phase != COLLECTION:  # the same phases as the off-policy runs: value-only, then PPO
-            agent.update(rollout, train_policy=phase == POLICY, generator=generator)
-            quantity = agent.log.non_finite()
-            if quantity is not None:
-                raise Diverged(label, step, quantity, rows)
+        if phase == POLICY and options["anneal_lr"]:  # annealed over the policy phase's updates only
+            for group in agent.optimizer.param_groups:
+                group["lr"] = options["lr"] * (1.0 - policy_updates / policy_updates_total)
+        agent.update(rollout, train_policy=phase == POLICY, generator=generator)  # value-only, then PPO
+        policy_updates += phase == POLICY
+        quantity = agent.log.non_finite()
+        if quantity is not None:
+            raise Diverged(label, step, quantity, rows)
     evaluator.close()
     return rows
 

@@ -1,7 +1,8 @@
-"""Stage `aggregate`: every run's curve -> results/curves.parquet and results/summary.parquet.
+"""Stage `aggregate`: every run's curve -> results/{curves,summary,run_metrics,comparisons}.parquet.
 
 The TD3-from-scratch baseline comes from the expert-training runs of the configured
-seeds, cut at the warm-start runs' length so every method covers the same steps.
+seeds, cut at the warm-start runs' length so every method covers the same steps. Each
+curve is checked against its path before it is used (wsrl.metrics defines the values).
 """
 
 from __future__ import annotations
@@ -10,7 +11,8 @@ import pandas as pd
 
 from wsrl import grid
 from wsrl.io import CheckpointError, load_parquet, save_parquet
-from wsrl.metrics import evaluation_steps, summarise
+from wsrl.metrics import compare, evaluation_steps, run_table, summarise
+from wsrl.statistics import Bootstrap
 from wsrl.stages.common import StageError, record_config
 from wsrl.tables import CURVE, typed_frame
 
@@ -50,15 +52,18 @@ def run(config: dict, env: str | None = None) -> None:
         raise StageError("the study lists a run twice; two configured values share a path")
     frames = [check_curve(load_parquet(key.curve, what="run curve"), key, config) for key in keys]
     curves = pd.concat(frames, ignore_index=True)
-    summary = summarise(curves, evaluation_steps(config))
-    if env is None:
-        out, curves_path, summary_path = grid.RESULTS_DIR, grid.CURVES, grid.SUMMARY
-    else:
-        out, curves_path, summary_path = (p.format(env=env) for p in (grid.ENV_RESULTS_DIR, grid.ENV_CURVES,
-                                                                       grid.ENV_SUMMARY))
-    save_parquet(curves, curves_path)
-    save_parquet(summary, summary_path)
-    record_config(out, "aggregate", {"runs": len(frames), "env": env}, config)
+    bootstrap = Bootstrap.from_config(config)
+    policy_starts = {m: grid.policy_start(config, m) for m in curves["method"].unique()}
+    summary = summarise(curves, evaluation_steps(config), policy_starts, bootstrap)
+    runs = run_table(curves, policy_starts)
+    phases = config["phases"]
+    censored = phases["total_steps"] - grid.policy_start(config, grid.REFERENCE_METHOD) + config["evaluation"][
+        "every_steps"]
+    comparisons = compare(runs, grid.REFERENCE_METHOD, censored, bootstrap)
+    for table, path in zip((curves, summary, runs, comparisons), grid.aggregate_paths(env)):
+        save_parquet(table, path)
+    record_config(grid.RESULTS_DIR if env is None else grid.ENV_RESULTS_DIR.format(env=env), "aggregate",
+                  {"runs": len(frames), "env": env}, config)
     diverged = int(summary["n_diverged"].sum())
     print(f"aggregated {len(frames)} runs ({diverged} diverged): {len(curves)} evaluations, "
-          f"{len(summary)} summary rows", flush=True)
+          f"{len(summary)} summary rows, {len(comparisons)} comparisons", flush=True)

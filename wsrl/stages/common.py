@@ -61,8 +61,8 @@ def handle_divergence(config: dict, diverged: Diverged) -> int:
     return diverged.step
 
 
-def record_config(directory: str | Path, stage: str, arguments: dict, config: dict) -> None:
-    """Write the exact resolved config a stage ran with next to its outputs."""
+def record_config(directory: str | Path, stage: str, arguments: dict, config: dict, name: str = "config.yaml") -> None:
+    """Write the exact resolved config a stage ran with next to its outputs (as `name`)."""
     save_yaml(
         {
             "stage": stage,
@@ -70,7 +70,7 @@ def record_config(directory: str | Path, stage: str, arguments: dict, config: di
             "versions": {"python": platform.python_version(), "torch": str(torch.__version__)},
             "config": config,
         },
-        grid.recorded_config(str(directory)),
+        Path(directory) / name,
     )
 
 

@@ -1,8 +1,10 @@
 """Stage `plot`: the paper's figures (PNG) and Table I (Markdown, LaTeX, CSV).
 
-Learning curves show the median over seeds with the inter-quartile band. A figure is
-built when the config has the methods it compares (`figure_names`); panels are one
-per env x expert level x behavioural source.
+Learning curves show the across-seed mean with its 95% bootstrap band (seaborn's, seeded from
+config) on the steps every seed of a group has: the curve Table I and Fig 12 summarise, so a
+figure's minimum is Table I's Min. A figure is built when the config has the methods it
+compares (`grid.FIGURES`); panels are one per env x expert level x behavioural source.
+Table I and Fig 12 show each value with its interval over seeds (summary.parquet).
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ BASELINE = grid.baseline_method()
 
 def _curves(methods: list[str], hue: str = "label", **kwargs):
     """A learning-curve figure comparing `methods` (hue: method and α by default)."""
-    return lambda curves, summary, title, path: learning_curves(curves, methods, hue, title, path, **kwargs)
+    return lambda curves, summary, title, path, stats: learning_curves(curves, methods, hue, title, path, stats,
+                                                                       **kwargs)
 
 
 # name -> (title, how it is drawn from (curves, summary)); which figures a config builds: grid.FIGURES
@@ -41,7 +44,7 @@ FIGURES = {
     "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)", _curves(["bc_policy_penalty", "ws_td3"])),
     "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", _curves(["ccl_pqd", "ws_td3", BASELINE])),
     "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)",
-                     lambda curves, summary, title, path: pareto(summary, path)),
+                     lambda curves, summary, title, path, stats: pareto(summary, path)),
 }
 
 
@@ -63,22 +66,31 @@ def _panels(runs: pd.DataFrame, td3: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([runs, *baseline], ignore_index=True)
 
 
-def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path,
+def common_steps(curves: pd.DataFrame) -> pd.DataFrame:
+    """Each group's rows at the steps every one of its seeds has (the steps of m_t)."""
+    group = ["env", "expert_level", "source", "method", "alpha"]
+    seeds = curves.groupby(group, dropna=False)["seed"].transform("nunique")
+    present = curves.groupby([*group, "step"], dropna=False)["seed"].transform("nunique")
+    return curves[present == seeds]
+
+
+def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path, stats: dict,
                     by_level: bool = False) -> None:
-    data = _with_labels(curves[curves["method"].isin(methods)])
+    data = _with_labels(common_steps(curves[curves["method"].isin(methods)]))
     runs, td3 = data[data["method"] != BASELINE], data[data["method"] == BASELINE]
     if by_level:  # one panel per env x source, expert level as hue
         data = runs.assign(panel=runs["env"] + " | " + runs["source"])
     else:
         data = _panels(runs, td3)
     grid_ = sns.relplot(data=data, x="step", y="return_mean", hue=hue, col="panel", kind="line",
-                        estimator="median", errorbar=("pi", 50), col_wrap=min(3, data["panel"].nunique()),
+                        estimator="mean", errorbar=("ci", 100 * stats["confidence"]), n_boot=stats["resamples"],
+                        seed=stats["seed"], col_wrap=min(3, data["panel"].nunique()),
                         height=3.2, aspect=1.35, facet_kws={"sharey": False, "sharex": False})
     grid_.set_titles("{col_name}", size=8)
     grid_.set_axis_labels("environment steps", "evaluation return")
     for ax in grid_.axes.flat:
         ax.xaxis.set_major_formatter(STEPS)
-    grid_.figure.suptitle(title + " — median and IQR over seeds", y=1.02, size=10)
+    grid_.figure.suptitle(f"{title} — mean over seeds, {stats['confidence']:.0%} bootstrap band", y=1.02, size=10)
     save_figure(grid_.figure, path)
 
 
@@ -108,6 +120,11 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
         for value in scratch.loc[scratch["env"] == env, "max_performance"]:
             ax.axhline(value, color="black", ls=":", lw=1, zorder=0)
         for method, group in points.groupby("method"):
+            xerr = [group["max_drop"] - group["max_drop_ci_low"], group["max_drop_ci_high"] - group["max_drop"]]
+            yerr = [group["max_performance"] - group["max_performance_ci_low"],
+                    group["max_performance_ci_high"] - group["max_performance"]]
+            ax.errorbar(group["max_drop"], group["max_performance"], xerr=xerr, yerr=yerr, fmt="none",
+                        ecolor=palette[method], elinewidth=0.8, alpha=0.6, zorder=1.5)
             ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], marker=markers[method],
                        label=method, zorder=2, edgecolor="black", linewidth=0.4, s=40)
         diverged = points[~complete]
@@ -133,58 +150,76 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
                                         markeredgewidth=0.4, label=m) for m, c in palette.items()]
     labels = [h.get_label() for h in handles]
     fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
-    fig.suptitle("Max drop vs max performance per method × α (Fig 12); labels are α", y=1.08, size=10)
+    fig.suptitle("Max drop vs max performance per method × α (Fig 12); labels are α; bars: bootstrap intervals "
+                 "over seeds", y=1.08, size=10)
     fig.tight_layout()
     save_figure(fig, path)
 
 
-TABLE_COLUMNS = {
-    "env": "Env", "expert_level": "Expert", "source": "Source", "method": "Method", "alpha": "α",
-    "min_return": "Min", "max_return": "Max", "avg_return": "Avg",
-    "var_95": "VaR (95)", "var_99": "VaR (99)", "var_99.9": "VaR (99.9)",
-    "cvar_95": "CVaR (95)", "cvar_99": "CVaR (99)", "cvar_99.9": "CVaR (99.9)", "n_seeds": "Seeds",
-    "n_diverged": "Diverged",
-}
+TABLE_IDENTITY = {"env": "Env", "expert_level": "Expert", "source": "Source", "method": "Method", "alpha": "α"}
+TABLE_VALUES = {"min_return": "Min", "max_return": "Max", "avg_return": "Avg",
+                "var_95": "VaR (95)", "var_99": "VaR (99)", "var_99.9": "VaR (99.9)",
+                "cvar_95": "CVaR (95)", "cvar_99": "CVaR (99)", "cvar_99.9": "CVaR (99.9)"}
+TABLE_COUNTS = {"n_seeds": "Seeds", "n_diverged": "Diverged"}
 DIVERGED_NOTE = ("Diverged: runs of the row that diverged (a non-finite loss or parameter); such a row's values "
                  "are over the evaluation steps every seed has.")
+INTERVAL_NOTE = ("Each value: the across-seed estimate [its {confidence:.0%} bootstrap interval over seeds]; "
+                 "VaR and CVaR over the per-evaluation differences from the last evaluation before the first "
+                 "policy update on, pooled over seeds.")
 
 
 def table_one(summary: pd.DataFrame) -> pd.DataFrame:
-    """Table I: one row per env x expert level x source x method x α (TD3 listed once per env)."""
-    table = summary[list(TABLE_COLUMNS)].sort_values(["env", "expert_level", "source", "method", "alpha"])
-    return table.rename(columns=TABLE_COLUMNS).reset_index(drop=True)
+    """Table I: one row per env x expert level x source x method x α (TD3 listed once per env);
+    each value with `<label> low` and `<label> high` columns, its interval."""
+    columns = {**TABLE_IDENTITY}
+    for name, label in TABLE_VALUES.items():
+        columns.update({name: label, f"{name}_ci_low": f"{label} low", f"{name}_ci_high": f"{label} high"})
+    columns.update(TABLE_COUNTS)
+    table = summary[list(columns)].sort_values(list(TABLE_IDENTITY))
+    return table.rename(columns=columns).reset_index(drop=True)
 
 
-def _cell(value) -> str:
-    if isinstance(value, float):
-        return "" if math.isnan(value) else (f"{value:g}" if abs(value) < 1e-2 and value != 0 else f"{value:.1f}")
-    return str(value)
+def _number(value: float) -> str:
+    if math.isnan(value):
+        return ""
+    return f"{value:g}" if abs(value) < 1e-2 and value != 0 else f"{value:.1f}"
 
 
-def _alpha_cell(value: float) -> str:
-    return "" if math.isnan(value) else f"{value:g}"
+def _cells(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    """Header and rows as printed: every value followed by its interval."""
+    header = [*TABLE_IDENTITY.values(), *TABLE_VALUES.values(), *TABLE_COUNTS.values()]
+    rows = []
+    for row in table.to_dict("records"):
+        cells = [str(row[c]) for c in list(TABLE_IDENTITY.values())[:4]]
+        cells.append("" if math.isnan(row["α"]) else f"{row['α']:g}")
+        for label in TABLE_VALUES.values():
+            value, low, high = row[label], row[f"{label} low"], row[f"{label} high"]
+            interval = "" if math.isnan(low) else f" [{_number(low)}, {_number(high)}]"
+            cells.append(_number(value) + interval)
+        cells += [str(row[c]) for c in TABLE_COUNTS.values()]
+        rows.append(cells)
+    return header, rows
 
 
-def table_markdown(table: pd.DataFrame) -> str:
-    lines = ["| " + " | ".join(table.columns) + " |", "|" + "---|" * len(table.columns)]
-    for row in table.itertuples(index=False):
-        cells = [_alpha_cell(v) if c == "α" else _cell(v) for c, v in zip(table.columns, row)]
-        lines.append("| " + " | ".join(cells) + " |")
+def table_markdown(table: pd.DataFrame, confidence: float) -> str:
+    header, rows = _cells(table)
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cells) + " |" for cells in rows]
+    lines += ["", INTERVAL_NOTE.format(confidence=confidence)]
     if (table["Diverged"] > 0).any():
         lines += ["", DIVERGED_NOTE]
     return "\n".join(lines) + "\n"
 
 
-def table_latex(table: pd.DataFrame) -> str:
+def table_latex(table: pd.DataFrame, confidence: float) -> str:
     def escape(text: str) -> str:
         return text.replace("_", r"\_").replace("%", r"\%").replace("α", r"$\alpha$")
 
-    lines = [r"\begin{tabular}{" + "l" * 5 + "r" * (len(table.columns) - 5) + "}", r"\toprule",
-             " & ".join(escape(c) for c in table.columns) + r" \\", r"\midrule"]
-    for row in table.itertuples(index=False):
-        cells = [_alpha_cell(v) if c == "α" else _cell(v) for c, v in zip(table.columns, row)]
-        lines.append(" & ".join(escape(c) for c in cells) + r" \\")
-    lines += [r"\bottomrule", r"\end{tabular}"]
+    header, rows = _cells(table)
+    lines = [r"\begin{tabular}{" + "l" * 5 + "r" * (len(header) - 5) + "}", r"\toprule",
+             " & ".join(escape(c) for c in header) + r" \\", r"\midrule"]
+    lines += [" & ".join(escape(c) for c in cells) + r" \\" for cells in rows]
+    lines += [r"\bottomrule", r"\end{tabular}", "", escape(INTERVAL_NOTE.format(confidence=confidence))]
     if (table["Diverged"] > 0).any():
         lines.append(escape(DIVERGED_NOTE))
     return "\n".join(lines) + "\n"
@@ -194,14 +229,15 @@ def run(config: dict) -> None:
     sns.set_theme(style="whitegrid", context="paper")
     curves = load_parquet(grid.CURVES, what="curves table")
     summary = load_parquet(grid.SUMMARY, what="summary table")
+    stats = config["statistics"]
     for name in grid.figure_names(config):
         title, draw = FIGURES[name]
         path = grid.FIGURE.format(name=name)
-        draw(curves, summary, title, Path(path))
+        draw(curves, summary, title, Path(path), stats)
         print(f"wrote {path}", flush=True)
     table = table_one(summary)
-    save_text(table_markdown(table), grid.TABLE_ONE.format(fmt="md"))
-    save_text(table_latex(table), grid.TABLE_ONE.format(fmt="tex"))
+    save_text(table_markdown(table, stats["confidence"]), grid.TABLE_ONE.format(fmt="md"))
+    save_text(table_latex(table, stats["confidence"]), grid.TABLE_ONE.format(fmt="tex"))
     with writing(grid.TABLE_ONE.format(fmt="csv")) as tmp:
         table.to_csv(tmp, index=False)
     record_config(grid.FIGURES_DIR, "plot", {"figures": grid.figure_names(config)}, config)
