@@ -19,6 +19,13 @@ divergence:          # a run's first non-finite loss or parameter (README "When 
   check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
   on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
 
+resume:              # a long run saves its state, to continue after a kill (README "Running on a cluster")
+  every_steps: 5000    # and at once on SIGTERM; a save costs ~0.15% of a run (README "Running on a cluster")
+
+resources:           # what each job asks a scheduler for: the cost model of wsrl/resources.py, times
+  safety_factor: 2.0   # this factor (cluster nodes differ from the machine the model was measured on)
+  min_runtime_minutes: 5
+
 statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
   confidence: 0.95
   resamples: 2000

@@ -89,11 +89,20 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+# Stages whose runs save their state (wsrl.resume): SIGTERM makes them save and stop.
+RESUMABLE = ("train-expert", "pretrain", "warmstart")
+PREEMPTED_EXIT = 3  # the job stopped on SIGTERM with its state saved: a retry continues it
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     from wsrl import config as config_module
+    from wsrl import resume
     from wsrl.io import CheckpointError, OutputError
     from wsrl.stages.common import StageError
+
+    if args.stage in RESUMABLE:
+        resume.install_signal_handler()
 
     _, arguments, target = STAGES[args.stage]
     module, function = target.split(":")
@@ -105,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
     except (config_module.ConfigError, CheckpointError, OutputError, StageError) as exc:
         print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
         return 2
+    except resume.Preempted as exc:
+        print(f"wsrl {args.stage}: {exc}", file=sys.stderr)
+        return PREEMPTED_EXIT
     return 0
 
 

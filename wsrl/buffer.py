@@ -32,6 +32,7 @@ class ReplayBuffer:
         self._row = np.zeros(self.row_dim, dtype=np.float32)
         self.size = 0
         self.position = 0
+        self.added = 0  # rows ever written: row i sits at position i % capacity until overwritten
         o, a = obs_dim, act_dim
         self._slices = (slice(0, o), slice(o, o + a), o + a, slice(o + a + 1, 2 * o + a + 1), 2 * o + a + 1)
 
@@ -43,6 +44,7 @@ class ReplayBuffer:
         self.storage[self.position] = torch.from_numpy(row)
         self.position = (self.position + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
+        self.added += 1
 
     def split(self, rows: torch.Tensor) -> Batch:
         s_obs, s_act, s_rew, s_next, s_nd = self._slices
@@ -78,6 +80,7 @@ class ReplayBuffer:
                 self.storage[: chunk.shape[0] - first] = chunk[first:]
             self.position = end % self.capacity
             self.size = min(self.size + chunk.shape[0], self.capacity)
+            self.added += chunk.shape[0]
 
     def load_state_dict(self, state: dict, source: str = "buffer") -> None:
         if (state["obs_dim"], state["act_dim"]) != (self.obs_dim, self.act_dim):
@@ -85,5 +88,22 @@ class ReplayBuffer:
                 f"{source}: buffer dims (obs {state['obs_dim']}, action {state['act_dim']}) differ from "
                 f"this env's (obs {self.obs_dim}, action {self.act_dim})"
             )
-        self.size = self.position = 0
+        self.size = self.position = self.added = 0
         self.load_rows(state["rows"], source)
+
+    # --- resume: the rows added since a mark, written back at their own positions ----------------------
+    def rows_since(self, mark: int) -> tuple[int, torch.Tensor, int]:
+        """(index of the first row, rows, new mark) of the rows added since `mark` that are still stored."""
+        first = max(mark, self.added - self.capacity)
+        positions = torch.arange(first, self.added, device=self.device) % self.capacity
+        return first, self.storage[positions].cpu().clone(), self.added
+
+    def write_chunk(self, first: int, rows: torch.Tensor) -> None:
+        """Write rows saved by rows_since back at their positions, as if added again."""
+        if first < self.added - self.capacity or first > self.added:
+            raise CheckpointError(f"a resume buffer chunk starts at row {first}; the buffer holds {self.added}")
+        positions = torch.arange(first, first + rows.shape[0], device=self.device) % self.capacity
+        self.storage[positions] = rows.to(self.device)
+        self.added = first + rows.shape[0]
+        self.size = min(self.added, self.capacity)
+        self.position = self.added % self.capacity

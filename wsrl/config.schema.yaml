@@ -6,8 +6,8 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, statistics, td3, demonstrations, bc,
-           envs, methods, diagnostics]
+required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, resume, statistics, td3,
+           demonstrations, bc, envs, methods, diagnostics, resources]
 definitions:
   positive_int: {type: integer, minimum: 1}
   non_negative_int: {type: integer, minimum: 0}
@@ -62,6 +62,26 @@ properties:
       on_divergence:
         description: "fail: the job fails naming run, step and quantity; record: the run ends there, its curve has diverged_at"
         enum: [fail, record]
+  resume:
+    description: a long run's saved state, to continue after a kill (README "Running on a cluster")
+    type: object
+    additionalProperties: false
+    required: [every_steps]
+    properties:
+      every_steps:
+        description: env steps between two saves of a run's state (also saved at once on SIGTERM)
+        $ref: "#/definitions/positive_int"
+  resources:
+    description: what each job asks a scheduler for (README "Running on a cluster"); the cost model is wsrl/resources.py
+    type: object
+    additionalProperties: false
+    required: [safety_factor, min_runtime_minutes]
+    properties:
+      safety_factor:
+        description: the estimated runtime and memory are multiplied by it (cluster nodes differ from the measuring machine)
+        type: number
+        minimum: 1
+      min_runtime_minutes: {$ref: "#/definitions/positive_int", description: "no job asks for less"}
   statistics:
     description: intervals over seeds (scipy.stats.bootstrap) and the verdicts of results/findings.md
     type: object

@@ -6,6 +6,7 @@ Fetch observations are dicts; the agent sees `observation` concatenated with
 
 from __future__ import annotations
 
+import pickle
 import warnings
 from dataclasses import dataclass
 
@@ -88,3 +89,33 @@ def eval_seeds(run_seed: int, episodes: int) -> list[int]:
 def training_seed(run_seed: int, stream: int) -> int:
     """Seed of a training env reset; `stream` separates the run's start from the policy-phase fork."""
     return int(np.random.SeedSequence([run_seed, stream]).generate_state(1)[0])
+
+
+# --- the training env's state, for resuming a run bit-identically --------------------------------------
+def _time_limit(env: gym.Env):
+    while not hasattr(env, "_elapsed_steps"):
+        env = env.env
+    return env
+
+
+def env_state(env: gym.Env) -> dict:
+    """Everything the env's future depends on: MuJoCo's whole MjData (state, warm start and the derived
+    quantities the next step reads), the env's RNG, the time limit's counter, a Fetch task's goal."""
+    unwrapped = env.unwrapped
+    state = {"data": pickle.dumps(unwrapped.data), "np_random": unwrapped.np_random.bit_generator.state,
+             "elapsed_steps": _time_limit(env)._elapsed_steps}
+    if hasattr(unwrapped, "goal"):
+        state["goal"] = np.array(unwrapped.goal, copy=True)
+    return state
+
+
+def set_env_state(env: gym.Env, state: dict) -> None:
+    """Restore env_state into an env of the same id that has been reset once."""
+    import mujoco
+
+    unwrapped = env.unwrapped
+    mujoco.mj_copyData(unwrapped.data, unwrapped.model, pickle.loads(state["data"]))
+    unwrapped.np_random.bit_generator.state = state["np_random"]
+    _time_limit(env)._elapsed_steps = state["elapsed_steps"]
+    if "goal" in state:
+        unwrapped.goal = np.array(state["goal"], copy=True)

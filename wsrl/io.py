@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import hashlib
 import json
 import math
 import os
 import shutil
+import socket
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -25,6 +27,18 @@ import yaml
 
 # Every torch checkpoint carries the SHA-256 of its content under this key (see content_digest).
 CHECKSUM_KEY = "content_sha256"
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+# Outputs get the modes a plain open() or mkdir() would give them (the temp-file helpers create
+# private files), so collaborators on a shared filesystem can read them.
+FILE_MODE, DIR_MODE = 0o666 & ~_umask(), 0o777 & ~_umask()
+HOST = socket.gethostname().split(".")[0]
 
 
 class CheckpointError(RuntimeError):
@@ -59,12 +73,14 @@ def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Pa
     or to rename it raises OutputError naming `path`.
     """
     path = Path(path)
+    prefix = f".{path.name}.{HOST}.{os.getpid()}."
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(path)
         if directory:
-            tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+            tmp = Path(tempfile.mkdtemp(prefix=prefix, suffix=".tmp", dir=path.parent))
         else:
-            fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            fd, name = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=path.parent)
             os.close(fd)
             tmp = Path(name)
     except OSError as exc:
@@ -72,6 +88,7 @@ def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Pa
     try:
         yield tmp
         try:
+            os.chmod(tmp, DIR_MODE if directory else FILE_MODE)
             if directory and path.exists():
                 shutil.rmtree(path)
             os.replace(tmp, path)
@@ -83,6 +100,29 @@ def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Pa
         else:
             tmp.unlink(missing_ok=True)
         raise
+
+
+def remove_stale_temporaries(path: Path) -> None:
+    """Delete the temporary siblings of `path` that a killed process of this host left behind
+    (a live process's, or another host's, stay)."""
+    for stale in path.parent.glob(f".{glob.escape(path.name)}.{glob.escape(HOST)}.*.tmp"):
+        pid = stale.name[len(path.name) + len(HOST) + 3:].split(".")[0]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        if stale.is_dir():
+            shutil.rmtree(stale, ignore_errors=True)
+        else:
+            stale.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 @contextlib.contextmanager

@@ -21,9 +21,10 @@ import torch
 
 from wsrl.buffer import ReplayBuffer
 from wsrl.divergence import Diverged, non_finite_parameter
-from wsrl.envs import training_seed
+from wsrl.envs import env_state, set_env_state, training_seed
 from wsrl.evaluation import Evaluator, evaluation_row
 from wsrl.io import CheckpointError
+from wsrl.resume import Resume
 from wsrl.td3 import TD3
 
 
@@ -87,6 +88,8 @@ class OffPolicyRun:
         self.low, self.high = spec.action_low, spec.action_high
         self.noise_scale = agent.hp.exploration_noise * (spec.action_high - spec.action_low) / 2
         self.obs = None
+        self.resume: Resume | None = None  # saves the run's state on schedule and on SIGTERM
+        self.stage_state: Callable[[], dict] = dict  # what the stage adds to a saved state
 
     # --- environment ----------------------------------------------------------------------------
     def reset_env(self, stream: int) -> None:
@@ -127,6 +130,8 @@ class OffPolicyRun:
                 self._check_losses()
             if self.step % self.eval_every == 0:
                 self._evaluate(on_eval)
+            if self.resume is not None and self.resume.due(self.step):
+                self.resume.save(self.resume_state(), self.buffer)
 
     def _check_losses(self) -> None:
         quantity = self.agent.log.non_finite()
@@ -164,37 +169,55 @@ class OffPolicyRun:
             action = self.agent.actor(batch.obs)
         return float(action_gradient_norm(self.agent.critic.q1, batch.obs, action))
 
+    # --- resume: everything the run's future depends on, but the buffer (saved incrementally) ----------
+    def resume_state(self) -> dict:
+        state = self.state_dict(buffer=False)
+        state.update(env=env_state(self.env), obs=self.obs, episode_return=self.episode_return,
+                     log=self.agent.log.state_dict(), stage=self.stage_state())
+        return state
+
+    def restore(self, state: dict, source: str) -> dict:
+        """Continue from a saved resume_state (its buffer already restored); returns the stage's part."""
+        self.load_state_dict(state, source, buffer=False)
+        set_env_state(self.env, state["env"])
+        self.obs, self.episode_return = state["obs"], state["episode_return"]
+        self.agent.log.load_state_dict(state["log"])
+        return state["stage"]
+
     # --- fork support -------------------------------------------------------------------------------
-    def state_dict(self) -> dict:
-        return {
+    def state_dict(self, buffer: bool = True) -> dict:
+        state = {
             "step": self.step,
             "rows": list(self.rows),
             "rng": self.rng.bit_generator.state,
             "probe_generator": self.probe_generator.get_state(),
             "torch_rng": torch.get_rng_state(),
             "agent": self.agent.state_dict(),
-            "buffer": self.buffer.state_dict(),
             "episodes": self.episodes,
             "last_episode_return": self.last_episode_return,
             "wall_seconds": self.elapsed_before + time.perf_counter() - self.started,
         }
+        if buffer:
+            state["buffer"] = self.buffer.state_dict()
+        return state
 
-    def load_state_dict(self, state: dict, source: str) -> None:
+    def load_state_dict(self, state: dict, source: str, buffer: bool = True) -> None:
         """Restore a saved run; a state that lacks or mismatches an entry raises CheckpointError naming `source`."""
         try:
-            self._load_state_dict(state, source)
+            self._load_state_dict(state, source, buffer)
         except (KeyError, ValueError, RuntimeError) as exc:
             raise CheckpointError(f"{source}: the saved run state does not fit this run "
                                   f"({type(exc).__name__}: {exc})") from exc
 
-    def _load_state_dict(self, state: dict, source: str) -> None:
+    def _load_state_dict(self, state: dict, source: str, buffer: bool) -> None:
         self.step = state["step"]
         self.rows = list(state["rows"])
         self.rng.bit_generator.state = state["rng"]
         self.probe_generator.set_state(state["probe_generator"])
         torch.set_rng_state(state["torch_rng"])
         self.agent.load_state_dict(state["agent"], source)
-        self.buffer.load_state_dict(state["buffer"], source)
+        if buffer:
+            self.buffer.load_state_dict(state["buffer"], source)
         self.episodes, self.last_episode_return = state["episodes"], state["last_episode_return"]
         self.elapsed_before = state["wall_seconds"]
         self.started = time.perf_counter()

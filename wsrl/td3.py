@@ -60,6 +60,13 @@ class RunningMeans:
             self._sums[name] = value.clone()
         self._counts[name] = self._counts.get(name, 0) + 1
 
+    def state_dict(self) -> dict:
+        return {"sums": {k: v.clone() for k, v in self._sums.items()}, "counts": dict(self._counts)}
+
+    def load_state_dict(self, state: dict) -> None:
+        self._sums = {k: v.clone() for k, v in state["sums"].items()}
+        self._counts = dict(state["counts"])
+
     def non_finite(self) -> str | None:
         """The first logged quantity that had a non-finite value since the last pop, or None."""
         for name, total in self._sums.items():
@@ -186,7 +193,15 @@ class TD3:
         state = {name: getattr(self, name).state_dict() for name in self.state_attributes}
         state["critic_updates"] = self.critic_updates
         state["generator"] = self.generator.get_state()
+        state["extra"] = self.extra_state()
         return state
+
+    def extra_state(self) -> dict:
+        """A method's own state that is not a module or optimiser (e.g. a schedule); restored on resume."""
+        return {}
+
+    def load_extra_state(self, state: dict) -> None:
+        pass
 
     def load_state_dict(self, state: dict, source: str = "checkpoint") -> None:
         # TD3's own state is required; a subclass's extra modules are restored when present
@@ -199,6 +214,8 @@ class TD3:
                 getattr(self, name).load_state_dict(state[name])
         self.critic_updates = state["critic_updates"]
         self.generator.set_state(state["generator"])
+        if state.get("extra"):  # a fork from a plain TD3 pretraining has none, and keeps the method's start
+            self.load_extra_state(state["extra"])
         # Optimiser state dicts carry the saver's lr; a fork keeps this method's own lr.
         self._set_lr(self.actor_opt, self.actor_lr)
         self._set_lr(self.critic_opt, self.hp.critic_lr)

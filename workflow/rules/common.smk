@@ -6,7 +6,7 @@
 import os
 import sys
 
-from wsrl import methods, settings
+from wsrl import methods, resources, settings
 
 # Jobs read the exact config this invocation resolved (several --configfile merged, --config
 # applied), written under a content-addressed name that no rule owns; the CLI finds it in
@@ -72,3 +72,9 @@ def fig7_inputs(wildcards):
 def reported(path, name, category, subcategory=None):
     """An output shown in `snakemake --report`, with the caption workflow/report/<name>.rst."""
     return report(path, caption=f"../report/{name}.rst", category=category, subcategory=subcategory)
+
+
+def job_resources(rule):
+    """What a job of `rule` asks the scheduler for (wsrl/resources.py's cost model)."""
+    return {name: (lambda wildcards, name=name: resources.rule_resources(STUDY, rule, dict(wildcards.items()))[name])
+            for name in resources.resource_names(STUDY, rule)}

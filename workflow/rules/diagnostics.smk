@@ -18,6 +18,8 @@ rule diagnose:
         log_file("diagnose/{env}/{level}/{source}/seed{seed}"),
     benchmark:
         benchmark_file("diagnose/{env}/{level}/{source}/seed{seed}")
+    resources:
+        **job_resources("diagnose"),
     shell:
         "python -m wsrl diagnose --env {wildcards.env} --level {wildcards.level} --source {wildcards.source}"
         " --seed {wildcards.seed} > {log} 2>&1"
@@ -32,6 +34,8 @@ rule diagnostics_tables:
         config=grid.recorded_config(grid.DIAGNOSTICS_DIR),
     log:
         log_file("diagnostics_tables/all"),
+    resources:
+        **job_resources("diagnostics_tables"),
     shell:
         "python -m wsrl diagnostics-tables > {log} 2>&1"
 
@@ -45,6 +49,8 @@ rule diagnostic_figures:
          for name in grid.LEVEL_FIGURES],
     log:
         log_file("diagnostic_figures/{env}/{level}/{source}"),
+    resources:
+        **job_resources("diagnostic_figures"),
     shell:
         "python -m wsrl diagnostic-figures --env {wildcards.env} --level {wildcards.level}"
         " --source {wildcards.source} > {log} 2>&1"
@@ -58,5 +64,7 @@ rule diagnostic_fig7:
         reported(grid.FIG7, "fig7_action_gradient_norm", "{env}", "every level, {source}"),
     log:
         log_file("diagnostic_figures/{env}/{source}/fig7"),
+    resources:
+        **job_resources("diagnostic_fig7"),
     shell:
         "python -m wsrl diagnostic-fig7 --env {wildcards.env} --source {wildcards.source} > {log} 2>&1"

@@ -14,6 +14,8 @@ rule train_expert:
         log_file("train_expert/{env}/seed{seed}"),
     benchmark:
         benchmark_file("train_expert/{env}/seed{seed}")
+    resources:
+        **job_resources("train_expert"),
     shell:
         "python -m wsrl train-expert --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
 
@@ -32,6 +34,8 @@ rule rollout:
         log_file("rollout/{env}/{level}"),
     benchmark:
         benchmark_file("rollout/{env}/{level}")
+    resources:
+        **job_resources("rollout"),
     shell:
         "python -m wsrl rollout --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
 
@@ -51,5 +55,7 @@ rule bc:
         log_file("bc/{env}/{level}"),
     benchmark:
         benchmark_file("bc/{env}/{level}")
+    resources:
+        **job_resources("bc"),
     shell:
         "python -m wsrl bc --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"

@@ -14,6 +14,8 @@ rule aggregate:
         log_file("aggregate/all"),
     benchmark:
         benchmark_file("aggregate/all")
+    resources:
+        **job_resources("aggregate"),
     shell:
         "python -m wsrl aggregate > {log} 2>&1"
 
@@ -32,6 +34,8 @@ rule aggregate_env:
         settings=settings.aggregate(STUDY),
     log:
         log_file("aggregate/{env}"),
+    resources:
+        **job_resources("aggregate_env"),
     shell:
         "python -m wsrl aggregate --env {wildcards.env} > {log} 2>&1"
 
@@ -49,6 +53,8 @@ rule findings:
         settings=settings.findings(STUDY),
     log:
         log_file("findings/all"),
+    resources:
+        **job_resources("findings"),
     shell:
         "python -m wsrl findings > {log} 2>&1"
 
@@ -68,5 +74,7 @@ rule plot:
         log_file("plot/all"),
     benchmark:
         benchmark_file("plot/all")
+    resources:
+        **job_resources("plot"),
     shell:
         "python -m wsrl plot > {log} 2>&1"

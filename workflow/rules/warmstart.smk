@@ -15,6 +15,8 @@ rule pretrain:
         log_file("pretrain/{env}/{level}/{source}/{pretrain}/seed{seed}"),
     benchmark:
         benchmark_file("pretrain/{env}/{level}/{source}/{pretrain}/seed{seed}")
+    resources:
+        **job_resources("pretrain"),
     shell:
         "python -m wsrl pretrain --env {wildcards.env} --level {wildcards.level} --source {wildcards.source}"
         " --pretrain {wildcards.pretrain} --seed {wildcards.seed} > {log} 2>&1"
@@ -36,6 +38,8 @@ rule warmstart:
         log_file("warmstart/{env}/{level}/{source}/{method}/{alpha}/seed{seed}"),
     benchmark:
         benchmark_file("warmstart/{env}/{level}/{source}/{method}/{alpha}/seed{seed}")
+    resources:
+        **job_resources("warmstart"),
     shell:
         "python -m wsrl warmstart --env {wildcards.env} --level {wildcards.level} --source {wildcards.source}"
         " --method {wildcards.method} --alpha {wildcards.alpha} --seed {wildcards.seed} > {log} 2>&1"

@@ -76,3 +76,9 @@ class ConfidenceSchedule:
 
     def current_alpha(self) -> float:
         return float(self.scheduled)
+
+    def extra_state(self) -> dict:
+        return {"scheduled": self.scheduled.clone(), "measured_at": self._measured_at}
+
+    def load_extra_state(self, state: dict) -> None:
+        self.scheduled, self._measured_at = state["scheduled"].to(self.device), state["measured_at"]

@@ -27,11 +27,12 @@ import torch
 from torch import nn
 
 from wsrl.divergence import Diverged, non_finite_parameter
-from wsrl.envs import training_seed
+from wsrl.envs import env_state, set_env_state, training_seed
 from wsrl.evaluation import Evaluator, evaluation_row
 from wsrl.loop import COLLECTION, POLICY, START_STREAM, Phases
 from wsrl.methods import ACTOR, Method
 from wsrl.nets import Actor, mlp
+from wsrl.resume import Resume
 from wsrl.td3 import RunningMeans
 
 OPTIONS = {
@@ -130,23 +131,25 @@ def gae(rewards, values, next_values, terminated, episode_end, discount, lam):
 
 
 def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: int, env, spec, evaluator: Evaluator,
-        actor_state: dict, seed: int, device, label: str, checkpoint_steps=(), save_checkpoint=None) -> list[dict]:
+        actor_state: dict, seed: int, device, label: str, checkpoint_steps=(), save_checkpoint=None,
+        resume: Resume | None = None) -> list[dict]:
     """One warm-started PPO run with the method's `options`; returns the evaluation rows (the curve).
 
-    At each of `checkpoint_steps` it calls save_checkpoint(step, policy state, value state).
+    At each of `checkpoint_steps` it calls save_checkpoint(step, policy state, value state). With
+    `resume`, the run continues from a saved state and saves its own between rollouts.
     """
     agent = PPOAgent(spec, hidden_sizes, options, device, seed)
     agent.load_actor(actor_state)
     generator = torch.Generator(device=agent.device).manual_seed(seed)
     low, high = spec.action_low, spec.action_high
-    rows, started = [], time.perf_counter()
+    rows, started, elapsed_before = [], time.perf_counter(), 0.0
 
     def evaluate(step: int) -> None:
         parameter = non_finite_parameter({"policy": agent.policy, "value": agent.value})
         if parameter is not None:
             raise Diverged(label, step, parameter, rows)
         rows.append(evaluation_row(step, phases.phase_after(step), evaluator(agent.act_batch), agent.log.pop(),
-                                   wall_seconds=time.perf_counter() - started))
+                                   wall_seconds=elapsed_before + time.perf_counter() - started))
         print(f"[{label}] step {step:>8d}/{phases.total} {rows[-1]['phase']:<11s} eval {rows[-1]['return_mean']:10.1f} "
               f"± {rows[-1]['return_std']:7.1f}  value-loss {rows[-1]['critic_loss']:10.4g}", flush=True)
 
@@ -154,7 +157,29 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
     step, policy_updates = 0, 0
     boundaries = (phases.collection_end, phases.critic_only_end, phases.total)
     policy_updates_total = math.ceil((phases.total - phases.critic_only_end) / options["rollout_steps"])
-    evaluate(0)
+
+    def state() -> dict:
+        return {"step": step, "policy_updates": policy_updates, "rows": list(rows), "obs": obs,
+                "policy": agent.policy.state_dict(), "value": agent.value.state_dict(),
+                "optimizer": agent.optimizer.state_dict(), "torch_rng": torch.get_rng_state(),
+                "generator": generator.get_state(), "env": env_state(env), "log": agent.log.state_dict(),
+                "wall_seconds": elapsed_before + time.perf_counter() - started}
+
+    saved = resume.start() if resume is not None else None
+    if saved is None:
+        evaluate(0)
+    else:  # between two rollouts, as saved
+        step, policy_updates, rows[:], obs = saved["step"], saved["policy_updates"], saved["rows"], saved["obs"]
+        agent.policy.load_state_dict(saved["policy"])
+        agent.value.load_state_dict(saved["value"])
+        agent.optimizer.load_state_dict(saved["optimizer"])
+        torch.set_rng_state(saved["torch_rng"])
+        generator.set_state(saved["generator"])
+        set_env_state(env, saved["env"])
+        agent.log.load_state_dict(saved["log"])
+        elapsed_before = saved["wall_seconds"]
+        started = time.perf_counter()
+
     while step < phases.total:
         rollout_end = min(step + options["rollout_steps"], min(b for b in boundaries if b > step))
         buffers = {k: [] for k in ("obs", "actions", "log_probs", "rewards", "terminated", "ends", "final_obs")}
@@ -175,31 +200,38 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
                 evaluate(step)
             if step in checkpoint_steps:
                 save_checkpoint(step, agent.policy.state_dict(), agent.value.state_dict())
+        if step == phases.total:
+            break  # nothing follows the last rollout
         # The update after a rollout is that of the phase the next step is in: the rollout ending at the
-        # first policy step gives the first policy update. Nothing follows the last rollout.
-        phase = phases.phase(step) if step < phases.total else None
-        if phase in (None, COLLECTION):
-            continue
-        arrays = {key: np.asarray(items, np.float32) for key, items in buffers.items()}
-        tensors = {key: torch.as_tensor(array, device=agent.device) for key, array in arrays.items()}
-        with torch.no_grad():
-            values = agent.value(tensors["obs"]).squeeze(-1)
-            next_values = agent.value(tensors["final_obs"]).squeeze(-1)
-        advantages = gae(arrays["rewards"], values.cpu().numpy(), next_values.cpu().numpy(), arrays["terminated"],
-                         arrays["ends"], options["discount"], options["gae_lambda"])
-        advantages_t = torch.as_tensor(advantages, device=agent.device)
-        rollout = {"obs": tensors["obs"], "actions": tensors["actions"], "log_probs": tensors["log_probs"],
-                   "values": values, "advantages": advantages_t, "returns": advantages_t + values}
-        if phase == POLICY and options["anneal_lr"]:  # annealed over the policy phase's updates only
-            for group in agent.optimizer.param_groups:
-                group["lr"] = options["lr"] * (1.0 - policy_updates / policy_updates_total)
-        agent.update(rollout, train_policy=phase == POLICY, generator=generator)  # value-only, then PPO
-        policy_updates += phase == POLICY
-        quantity = agent.log.non_finite()
-        if quantity is not None:
-            raise Diverged(label, step, quantity, rows)
+        # first policy step gives the first policy update.
+        phase = phases.phase(step)
+        if phase != COLLECTION:
+            if phase == POLICY and options["anneal_lr"]:  # annealed over the policy phase's updates only
+                for group in agent.optimizer.param_groups:
+                    group["lr"] = options["lr"] * (1.0 - policy_updates / policy_updates_total)
+            agent.update(_rollout(agent, buffers, options), train_policy=phase == POLICY, generator=generator)
+            policy_updates += phase == POLICY
+            quantity = agent.log.non_finite()
+            if quantity is not None:
+                raise Diverged(label, step, quantity, rows)
+        if resume is not None and resume.due(step):
+            resume.save(state())
     evaluator.close()
     return rows
+
+
+def _rollout(agent: PPOAgent, buffers: dict, options: dict) -> dict:
+    """The collected rollout as tensors, with GAE advantages and returns under the current V."""
+    arrays = {key: np.asarray(items, np.float32) for key, items in buffers.items()}
+    tensors = {key: torch.as_tensor(array, device=agent.device) for key, array in arrays.items()}
+    with torch.no_grad():
+        values = agent.value(tensors["obs"]).squeeze(-1)
+        next_values = agent.value(tensors["final_obs"]).squeeze(-1)
+    advantages = gae(arrays["rewards"], values.cpu().numpy(), next_values.cpu().numpy(), arrays["terminated"],
+                     arrays["ends"], options["discount"], options["gae_lambda"])
+    advantages_t = torch.as_tensor(advantages, device=agent.device)
+    return {"obs": tensors["obs"], "actions": tensors["actions"], "log_probs": tensors["log_probs"],
+            "values": values, "advantages": advantages_t, "returns": advantages_t + values}
 
 
 METHOD = Method(

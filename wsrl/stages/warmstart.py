@@ -18,7 +18,8 @@ from wsrl import grid, methods, settings
 from wsrl.divergence import Diverged
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
-from wsrl.loop import FORK_STREAM, START_STREAM, Phases
+from wsrl.loop import FORK_STREAM, START_STREAM, OffPolicyRun, Phases
+from wsrl.resume import Resume
 from wsrl.stages.common import (build_agent, handle_divergence, load_behavioural_actor, make_training_env,
                                 new_off_policy_run, record_config, setup_torch)
 from wsrl.tables import curve_frame
@@ -47,16 +48,19 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
         run.buffer.load_state_dict(expert_buffer, path)
         print(f"loaded {run.buffer.size} expert transitions from {path}", flush=True)
     run.reset_env(START_STREAM)
+    identity = {"env": env_id, "level": level, "source": source, "pretrain": pretrain_id, "seed": seed}
+    out = grid.PRETRAIN_CHECKPOINT.format(**identity)
+    job_settings = settings.pretrain(config, env_id, pretrain_id)
+    resume = attach_resume(config, run, Path(out).parent, job_settings)
     diverged_at = None
     try:
         run.advance(run.phases.critic_only_end)
     except Diverged as diverged:  # every run forked from here is recorded as diverged at that step
         diverged_at = handle_divergence(config, diverged)
-    identity = {"env": env_id, "level": level, "source": source, "pretrain": pretrain_id, "seed": seed}
-    out = grid.PRETRAIN_CHECKPOINT.format(**identity)
-    save_torch({"identity": identity, "settings": settings.pretrain(config, env_id, pretrain_id),
-                "run": run.state_dict(), "diverged_at": diverged_at}, out)
+    save_torch({"identity": identity, "settings": job_settings, "run": run.state_dict(), "diverged_at": diverged_at},
+               out)
     record_config(Path(out).parent, "pretrain", identity, config)
+    resume.clear()
     run.evaluator.close()
 
 
@@ -64,10 +68,13 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
     device = setup_torch(config)
     key = grid.RunKey(env_id, level, source, method, alpha_tag, seed)
     steps = sorted(config["diagnostics"]["checkpoint_steps"])
+    resume = Resume(key.directory, settings.warmstart(config, key), config["resume"]["every_steps"],
+                    f"{method} α={alpha_tag} {env_id} {level} {source} s{seed}")
 
     def save_checkpoint(step: int, actor: dict, critic: dict) -> None:
-        """Actor and critic at a configured step of the policy phase, for later analysis."""
-        save_torch({"identity": key.fields, "step": step, "actor": actor, "critic": critic}, key.checkpoint(step))
+        """Actor and critic at a configured step of the policy phase, for later analysis (staged until the end)."""
+        save_torch({"identity": key.fields, "step": step, "actor": actor, "critic": critic},
+                   resume.staged(Path(key.checkpoint(step)).name))
 
     runner = methods.get(method).runner
     diverged_at = None
@@ -78,41 +85,58 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
             rows = runner(grid.method_options(config, method), hidden_sizes=list(config["td3"]["hidden_sizes"]),
                           phases=Phases.warm_start(config["phases"]), eval_every=config["evaluation"]["every_steps"],
                           env=env, spec=spec, evaluator=Evaluator.for_run(config, env_id, seed),
-                          actor_state=actor_state, seed=seed, device=device,
-                          label=f"{method} {env_id} {level} {source} s{seed}", checkpoint_steps=steps,
-                          save_checkpoint=save_checkpoint)
+                          actor_state=actor_state, seed=seed, device=device, label=resume.label,
+                          checkpoint_steps=steps, save_checkpoint=save_checkpoint, resume=resume)
         else:
-            rows = _forked_run(config, key, device, steps, save_checkpoint)
+            rows = _forked_run(config, key, device, steps, save_checkpoint, resume)
     except Diverged as diverged:
         diverged_at, rows = handle_divergence(config, diverged), diverged.rows
         for step in steps:  # a diverged run has no state to analyse past diverged_at: say so in the file
-            if step > diverged_at or not Path(key.checkpoint(step)).exists():
-                save_torch({"identity": key.fields, "step": step, "diverged_at": diverged_at}, key.checkpoint(step))
+            if not resume.staged(Path(key.checkpoint(step)).name).exists():
+                save_torch({"identity": key.fields, "step": step, "diverged_at": diverged_at},
+                           resume.staged(Path(key.checkpoint(step)).name))
+    resume.place({Path(key.checkpoint(step)).name: Path(key.checkpoint(step)) for step in steps})
     save_parquet(curve_frame(rows, key.identity, diverged_at), key.curve)
     record_config(key.directory, "warmstart", key.fields, config)
+    resume.clear()
 
 
-def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint) -> list[dict]:
+def attach_resume(config: dict, run: OffPolicyRun, directory: Path, job_settings: dict,
+                  resume: Resume | None = None) -> Resume:
+    """Continue `run` from its saved state, if any, and let it save on schedule and on SIGTERM."""
+    resume = resume or Resume(directory, job_settings, config["resume"]["every_steps"], run.label)
+    saved = resume.start(run.buffer)
+    if saved is not None:
+        run.restore(saved, str(resume.state_path))
+    run.resume = resume
+    return resume
+
+
+def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint, resume: Resume
+                ) -> list[dict]:
     path = key.pretrain_checkpoint
     checkpoint = load_torch(path, required=("identity", "settings", "run", "diverged_at"),
                             what="pretraining checkpoint")
     if checkpoint["settings"] != settings.pretrain(config, key.env, key.pretrain):
         raise CheckpointError(f"pretraining checkpoint {path} was made with another config "
                               f"(td3/phases/evaluation/env settings differ); rebuild it")
-    label = f"{key.method} α={key.alpha} {key.env} {key.level} {key.source} s{key.seed}"
     if checkpoint["diverged_at"] is not None:
-        raise Diverged(f"{label} (its pretraining {path})", checkpoint["diverged_at"], "the pretraining",
+        raise Diverged(f"{resume.label} (its pretraining {path})", checkpoint["diverged_at"], "the pretraining",
                        checkpoint["run"]["rows"])
     env, spec = make_training_env(config, key.env)
     agent = build_agent(key.method, grid.parse_alpha(key.alpha), spec, config, device, key.seed)
     # Methods may keep a frozen copy of the behavioural actor.
     agent.load_actor(load_behavioural_actor(config, key.env, key.level, key.source, spec))
-    run = new_off_policy_run(config, key.env, key.seed, agent, env, Phases.warm_start(config["phases"]), label=label)
+    run = new_off_policy_run(config, key.env, key.seed, agent, env, Phases.warm_start(config["phases"]),
+                             label=resume.label)
     run.load_state_dict(checkpoint["run"], source=path)
     run.reset_env(FORK_STREAM)
+    attach_resume(config, run, Path(key.directory), resume.settings, resume)
     for step in checkpoint_steps:
-        run.advance(step)
-        save_checkpoint(step, agent.actor.state_dict(), agent.critic.state_dict())
+        staged = resume.staged(Path(key.checkpoint(step)).name).exists()
+        if run.step < step or (run.step == step and not staged):  # a resumed run may have staged it already
+            run.advance(step)
+            save_checkpoint(step, agent.actor.state_dict(), agent.critic.state_dict())
     run.advance(run.phases.total)
     run.evaluator.close()
     return run.rows

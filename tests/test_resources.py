@@ -1,0 +1,81 @@
+"""What each job asks a scheduler for: the cost model's inputs, and its memory against the peak RSS the
+smoke study's jobs really reached (their `benchmark:` files)."""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import pandas as pd
+import pytest
+
+from helpers import SMOKE_CONFIG, snakemake
+from wsrl import grid, resources
+from wsrl.envs import env_spec, make_env
+
+
+@pytest.mark.parametrize("env", sorted(resources.ENV_DIMS))
+def test_the_cost_model_knows_each_envs_dimensions(env):
+    spec = env_spec(make_env(env))
+    assert resources.ENV_DIMS[env] == (spec.obs_dim, spec.act_dim)
+    assert resources.EPISODE_STEPS.get(env, 1000) == spec.max_episode_steps
+
+
+def test_every_method_has_a_measured_cost():
+    from wsrl import methods
+
+    assert set(methods.registry()) <= set(resources.POLICY_SECONDS_PER_1K)
+
+
+def _benchmarks(workdir) -> dict[str, list[tuple[dict, float]]]:
+    """rule -> [(wildcards, peak RSS in MB)] from the benchmark files under data/logs/."""
+    patterns = {"train_expert": "{env}/seed{seed}", "rollout": "{env}/{level}", "bc": "{env}/{level}",
+                "pretrain": "{env}/{level}/{source}/{pretrain}/seed{seed}",
+                "warmstart": "{env}/{level}/{source}/{method}/{alpha}/seed{seed}",
+                "diagnose": "{env}/{level}/{source}/seed{seed}", "aggregate": "all", "plot": "all"}
+    found = {}
+    for rule, pattern in patterns.items():
+        regex = re.compile(re.sub(r"\\{(\w+)\\}", r"(?P<\1>[^/]+)", re.escape(pattern)) + r"\.benchmark\.tsv$")
+        for path in (workdir / grid.LOGS / rule).rglob("*.benchmark.tsv"):
+            match = regex.search(str(path.relative_to(workdir / grid.LOGS / rule)))
+            table = pd.read_csv(path, sep="\t")
+            found.setdefault(rule, []).append((match.groupdict(), float(table["max_rss"].max())))
+    return found
+
+
+@pytest.mark.study
+def test_memory_requests_cover_the_peak_rss_of_every_smoke_job(smoke_study, smoke_config):
+    measured = _benchmarks(smoke_study)
+    assert {"train_expert", "rollout", "bc", "pretrain", "warmstart", "diagnose", "aggregate"} <= set(measured)
+    for rule, jobs in measured.items():
+        for wildcards, peak in jobs:
+            estimate = resources.mem_mb(smoke_config, rule, wildcards)
+            assert peak <= estimate, (rule, wildcards, peak, estimate)
+            assert estimate <= 8 * peak, (rule, wildcards, peak, estimate)  # and not absurdly more
+
+
+@pytest.mark.study
+def test_every_rule_declares_runtime_memory_and_cpus(smoke_study):
+    result = snakemake(smoke_study, "-n", "--forceall", "--configfile", str(SMOKE_CONFIG))
+    jobs = re.findall(r"^(?:local)?rule (\w+):\n(.*?)(?=\n\n|\n\[)", result.stdout, flags=re.M | re.S)
+    rules = {rule for rule, _ in jobs} - {"all"}
+    assert {"train_expert", "rollout", "bc", "pretrain", "warmstart", "diagnose", "aggregate", "plot"} <= rules
+    for rule, block in jobs:
+        if rule != "all":
+            (line,) = re.findall(r"resources: (.*)", block)
+            assert "runtime=" in line and "mem_mb=" in line and "cpus_per_task=1" in line, (rule, line)
+
+
+def test_runtime_grows_with_the_run_and_cuda_asks_for_a_gpu(smoke_config):
+    longer = copy.deepcopy(smoke_config)
+    longer["phases"]["total_steps"] *= 100
+    longer["resources"]["min_runtime_minutes"] = 1
+    wildcards = {"env": "HalfCheetah-v5", "method": "ccl_pqd", "level": "5"}
+    short = resources.job_seconds(smoke_config, "warmstart", wildcards)
+    assert resources.job_seconds(longer, "warmstart", wildcards) > 50 * short
+    assert "gpu" not in resources.rule_resources(smoke_config, "warmstart", wildcards)
+    cuda = {**copy.deepcopy(smoke_config), "device": "cuda"}
+    assert resources.rule_resources(cuda, "warmstart", wildcards)["gpu"] == 1
+    assert "gpu" not in resources.rule_resources(cuda, "aggregate", {})
+    threads = {**copy.deepcopy(smoke_config), "torch_threads": 4}
+    assert resources.rule_resources(threads, "warmstart", wildcards)["cpus_per_task"] == 4

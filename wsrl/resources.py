@@ -1,0 +1,154 @@
+"""The cost model behind each job's resources: runtime (minutes), memory (MB), CPUs and GPUs.
+
+A scheduler needs to know, before a job starts, how long it runs and how much memory it
+holds. Both are estimated from config and from measurements on this project's 2-core
+machine (1 torch thread, README "Running on a cluster"), then multiplied by
+`resources.safety_factor`:
+
+  runtime  = Σ over phases of steps × (update cost + env steps × env step cost + overhead)
+             update costs are measured on HalfCheetah-v5 (obs 17, action 6) with 256-256 MLPs and
+             batch 256, and scale with the multiply-adds of one update at other sizes;
+  memory   = the process itself + the replay buffer (preallocated, plus one copy while it is
+             saved or loaded) + the evaluation envs.
+"""
+
+from __future__ import annotations
+
+import math
+
+from wsrl import grid, methods
+
+# (obs, action) of each env as the agent sees it (tests check them against the envs).
+ENV_DIMS = {"HalfCheetah-v5": (17, 6), "Hopper-v5": (11, 3), "Ant-v5": (105, 8), "Humanoid-v5": (348, 17),
+            "FetchPush-v4": (28, 4), "FetchSlide-v4": (28, 4), "FetchPickAndPlace-v4": (28, 4)}
+EPISODE_STEPS = {"FetchPush-v4": 100, "FetchSlide-v4": 100, "FetchPickAndPlace-v4": 100}  # MuJoCo tasks: 1000
+# Seconds per env step, 1 thread (protocol: MuJoCo tasks; measured here: Fetch, 20 substeps per step).
+ENV_STEP_SECONDS = {"HalfCheetah-v5": 50e-6, "Hopper-v5": 100e-6, "Ant-v5": 210e-6, "Humanoid-v5": 240e-6,
+                    "FetchPush-v4": 1.9e-3, "FetchSlide-v4": 2.3e-3, "FetchPickAndPlace-v4": 1.3e-3}
+REFERENCE_DIMS, REFERENCE_HIDDEN, REFERENCE_BATCH = (17, 6), (256, 256), 256
+
+# Seconds per 1,000 policy-phase steps of each method on HalfCheetah-v5 at the reference sizes, measured
+# end to end (README "Runtimes": updates, acting, buffer, evaluation); the env's share is removed below.
+POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_qbuf": 7.34,
+                         "bc_policy_penalty": 6.78, "grad_clip": 7.12, "lr_reduction": 7.33, "ccl_bc": 7.74,
+                         "bc_q_penalty": 7.97, "perturbation": 8.00, "ccl_pqd": 8.44, "ppo_ws": 0.83}
+CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 policy step (pretraining: 133-170 s)
+ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes
+PROCESS_MB = 600  # python, torch, MuJoCo, gymnasium: the peak RSS of a smoke job is 340-440 MB
+ENV_MB = 20  # one evaluation env (Fetch holds the most)
+UNKNOWN_METHOD_SECONDS_PER_1K = max(POLICY_SECONDS_PER_1K.values())  # a method added later, until measured
+
+
+def _mlp_macs(sizes: list[int]) -> int:
+    return sum(a * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+def update_macs(obs: int, act: int, hidden: tuple[int, ...], batch: int) -> int:
+    """Multiply-adds of one TD3 update (twin critics forward/backward, actor every 2nd step), ∝ batch."""
+    critic = _mlp_macs([obs + act, *hidden, 1])
+    actor = _mlp_macs([obs, *hidden, act])
+    return batch * (2 * critic * 3 + (actor + critic) * 3 // 2 + actor)
+
+
+def _scale(config: dict, env: str) -> float:
+    """An update's cost at this config and env relative to the measured reference."""
+    hidden, batch = tuple(config["td3"]["hidden_sizes"]), config["td3"]["batch_size"]
+    return update_macs(*ENV_DIMS[env], hidden, batch) / update_macs(*REFERENCE_DIMS, REFERENCE_HIDDEN, REFERENCE_BATCH)
+
+
+def _env_seconds(config: dict, env: str) -> float:
+    """Env time per training step: the step itself, plus the evaluation episodes spread over the steps."""
+    episode = grid.max_episode_steps(config, env) or EPISODE_STEPS.get(env, 1000)
+    evaluation_steps = config["evaluation"]["episodes"] * episode / config["evaluation"]["every_steps"]
+    return (1 + evaluation_steps) * ENV_STEP_SECONDS[env]
+
+
+# The measurements' own env time per step: the step, and 10 evaluation episodes of 1000 steps every 5000.
+REFERENCE_ENV_SECONDS = (1 + 10 * 1000 / 5000) * ENV_STEP_SECONDS["HalfCheetah-v5"]
+
+
+def _policy_update_seconds(config: dict, env: str, method: str) -> float:
+    """An update's seconds for `method` at this config and env (the measurement less its env and acting time)."""
+    measured = POLICY_SECONDS_PER_1K.get(method, UNKNOWN_METHOD_SECONDS_PER_1K) / 1000
+    return max(measured - REFERENCE_ENV_SECONDS - ACTING_SECONDS, 0.0) * _scale(config, env)
+
+
+def run_seconds(config: dict, env: str, method: str | None, collection: int, critic_only: int, policy: int,
+                random_collection: bool = False) -> float:
+    """Seconds of a run's phases: collection steps (acting only), critic-only steps and policy steps."""
+    update = _policy_update_seconds(config, env, method or "td3")
+    per_step = _env_seconds(config, env) + ACTING_SECONDS * (0.2 if random_collection else 1)
+    return (collection * per_step + critic_only * (per_step + CRITIC_ONLY_FRACTION * update)
+            + policy * (per_step + update))
+
+
+def job_seconds(config: dict, rule: str, wildcards: dict) -> float:
+    """Estimated seconds of one job of `rule` on the measuring machine."""
+    env = wildcards.get("env")
+    phases = config["phases"]
+    if rule == "train_expert":
+        plan = grid.td3_plan(config, env, int(wildcards["seed"]))
+        random = config["td3"]["random_steps"]
+        return run_seconds(config, env, "td3", random, 0, max(plan.budget - random, 0), random_collection=True)
+    if rule == "pretrain":
+        method = grid.resolve_pretrain(wildcards["pretrain"])[0]
+        return run_seconds(config, env, method, phases["collection_steps"], phases["critic_only_steps"], 0)
+    if rule == "warmstart":
+        method = wildcards["method"]
+        policy = phases["total_steps"] - phases["collection_steps"] - phases["critic_only_steps"]
+        if methods.get(method).runner is not None:  # PPO runs every phase itself, at its own (small) update cost
+            return run_seconds(config, env, method, 0, 0, phases["total_steps"])
+        return run_seconds(config, env, method, 0, 0, policy)
+    if rule == "rollout":
+        episodes = grid.env_setting(config, env, "demo_episodes", "demonstrations", "episodes")
+        episode = grid.max_episode_steps(config, env) or EPISODE_STEPS.get(env, 1000)
+        return episodes * episode * (ENV_STEP_SECONDS[env] + ACTING_SECONDS)
+    if rule == "bc":
+        steps = grid.env_setting(config, env, "bc_steps", "bc", "steps")
+        return steps * 1e-3 * _scale(config, env) + _env_seconds(config, env) * config["evaluation"]["every_steps"]
+    if rule == "diagnose":
+        d = config["diagnostics"]
+        return 60 + d["percentile_states"] * d["noise_samples"] * 1e-5 * _scale(config, env)
+    # aggregation, findings, figures: bootstrap over every group
+    groups = len(grid.warmstart_runs(config)) / max(len(config["seeds"]), 1) + len(config["envs"])
+    return 60 + groups * config["statistics"]["resamples"] * 2e-4
+
+
+def runtime_minutes(config: dict, rule: str, wildcards: dict) -> int:
+    minutes = config["resources"]["safety_factor"] * job_seconds(config, rule, wildcards) / 60
+    return max(config["resources"]["min_runtime_minutes"], math.ceil(minutes))
+
+
+def buffer_mb(config: dict, env: str) -> float:
+    obs, act = ENV_DIMS[env]
+    return config["td3"]["buffer_size"] * (2 * obs + act + 2) * 4 / 2**20
+
+
+def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
+    """Peak memory of one job: the process, the buffer (twice while it is saved or loaded), the envs."""
+    env = wildcards.get("env")
+    if rule in ("train_expert", "pretrain", "warmstart", "diagnose") and env is not None:
+        held = 2 * buffer_mb(config, env) + config["evaluation"]["episodes"] * ENV_MB
+        if rule == "pretrain" and "buffer" in wildcards.get("pretrain", ""):
+            held += buffer_mb(config, env)  # the expert's buffer, loaded
+    elif rule in ("rollout", "bc"):
+        held = config["evaluation"]["episodes"] * ENV_MB + 200  # the demonstrations
+    else:  # the study's tables: ~2 KB per run and evaluation with pandas' copies
+        evaluations = config["phases"]["total_steps"] // config["evaluation"]["every_steps"] + 1
+        held = 100 + len(grid.study_runs(config)) * evaluations * 2 / 1024
+    return math.ceil(config["resources"]["safety_factor"] * (PROCESS_MB + held))
+
+
+GPU_RULES = ("train_expert", "pretrain", "warmstart", "rollout", "bc")  # the jobs that run on config.device
+
+
+def resource_names(config: dict, rule: str) -> tuple[str, ...]:
+    gpu = ("gpu",) if config["device"].startswith("cuda") and rule in GPU_RULES else ()
+    return ("runtime", "mem_mb", "cpus_per_task", *gpu)
+
+
+def rule_resources(config: dict, rule: str, wildcards: dict) -> dict:
+    """Every resource Snakemake hands the scheduler for one job."""
+    values = {"runtime": runtime_minutes(config, rule, wildcards), "mem_mb": mem_mb(config, rule, wildcards),
+              "cpus_per_task": config["torch_threads"], "gpu": 1}
+    return {name: values[name] for name in resource_names(config, rule)}
