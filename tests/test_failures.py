@@ -329,23 +329,18 @@ def mounts():
 
 
 @pytest.mark.study
-def test_an_unwritable_results_directory_is_named(smoke_study, smoke_config, tmp_path, mounts):
+@pytest.mark.parametrize("options, message", [
+    ("ro,size=1m", "cannot write results/curves.parquet: directory results is not writable"),
+    ("size=8k", "cannot write results/curves.parquet: no space left on device"),
+], ids=["read-only", "full"])
+def test_an_output_that_cannot_be_written_is_named_with_the_reason(smoke_study, smoke_config, tmp_path, mounts,
+                                                                   options, message):
     study_copy(smoke_study, tmp_path)
-    _mount_tmpfs(tmp_path / "results", "ro,size=1m")
+    _mount_tmpfs(tmp_path / "results", options)
     mounts.append(tmp_path / "results")
     result = _wsrl(tmp_path, smoke_config, "aggregate")
     assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert "cannot write results/curves.parquet: directory results is not writable" in result.stderr
-
-
-@pytest.mark.study
-def test_a_full_disk_is_named_with_the_path(smoke_study, smoke_config, tmp_path, mounts):
-    study_copy(smoke_study, tmp_path)
-    _mount_tmpfs(tmp_path / "results", "size=8k")
-    mounts.append(tmp_path / "results")
-    result = _wsrl(tmp_path, smoke_config, "aggregate")
-    assert result.returncode == 2 and "Traceback" not in result.stderr
-    assert "cannot write results/curves.parquet: no space left on device" in result.stderr
+    assert message in result.stderr
     assert not list((tmp_path / "results").iterdir()), "no temp file is left behind"
 
 

@@ -41,8 +41,7 @@ LOGS = "data/logs"
 RESULTS_DIR = "results"
 AGGREGATES = ("curves", "summary", "run_metrics", "comparisons")  # what `aggregate` writes, as .parquet
 CURVES, SUMMARY, RUN_METRICS, COMPARISONS = _files(RESULTS_DIR, *(f"{name}.parquet" for name in AGGREGATES))
-FINDINGS_MD, FINDINGS, FINDINGS_CONFIG, REPORT = _files(RESULTS_DIR, "findings.md", "findings.parquet",
-                                                        "findings.config.yaml", "report.zip")
+FINDINGS_MD, FINDINGS, FINDINGS_CONFIG = _files(RESULTS_DIR, "findings.md", "findings.parquet", "findings.config.yaml")
 FIGURES_DIR, TABLES_DIR, DIAGNOSTICS_DIR = _files(RESULTS_DIR, "figures", "tables", "diagnostics")
 ENV_RESULTS_DIR = "results/envs/{env}"
 ENV_CURVES, ENV_SUMMARY, ENV_RUN_METRICS, ENV_COMPARISONS = _files(

@@ -113,18 +113,12 @@ def run_metrics(run: pd.DataFrame, policy_start: int) -> dict:
 
 
 # --- one group of runs (a method x α over its seeds) ----------------------------------------------------------
-def mean_curve(group: pd.DataFrame) -> pd.Series:
-    """m_t: the across-seed mean return at each evaluation step every seed has.
-
-    Steps some seed lacks (a run that diverged ends early) are left out of m_t; `summarise`
-    counts the scheduled evaluations m_t lacks (n_evaluations_dropped) and the runs that
-    diverged (n_diverged).
-    """
-    return returns_matrix(group).mean(axis=1)
-
-
 def returns_matrix(group: pd.DataFrame) -> pd.DataFrame:
-    """Returns of a group's runs: one column per seed, one row per step every seed has."""
+    """Returns of a group's runs: one column per seed, one row per step every seed has (m_t's steps).
+
+    Steps some seed lacks (a run that diverged ends early) are left out; `summarise` counts the
+    scheduled evaluations m_t lacks (n_evaluations_dropped) and the runs that diverged (n_diverged).
+    """
     table = group.pivot_table(index="step", columns="seed", values="return_mean", aggfunc="first")
     return table.dropna().sort_index()
 
