@@ -52,7 +52,8 @@ class Resume:
         self.directory = Path(directory) / RESUME_DIR
         self.settings, self.every_steps, self.label = settings, every_steps, label
         self.chunks = 0  # buffer chunks the saved state counts
-        self._next = every_steps  # the step of the next save
+        self._saved_mark = 0  # buffer rows the saved state holds
+        self._next: int | None = None  # the step of the next save (every_steps after the first check)
 
     @property
     def state_path(self) -> Path:
@@ -66,6 +67,8 @@ class Resume:
         return self.directory / "outputs" / name
 
     def due(self, step: int) -> bool:
+        if self._next is None:
+            self._next = step + self.every_steps
         return step >= self._next or stop_requested()
 
     # --- saving ------------------------------------------------------------------------------------
