@@ -26,11 +26,19 @@ mkdir -p /run/munge && chown munge:munge /run/munge
 pgrep -x munged > /dev/null || munged --force
 
 # MariaDB: the accounting database.
+# Wait until the server answers, not until its socket exists: a server started by the package's
+# post-install script may leave a socket behind that nobody listens on (connection refused).
 mkdir -p /run/mysqld && chown mysql:mysql /run/mysqld
-if ! pgrep -x mariadbd > /dev/null; then
-    (mariadbd --user=mysql --datadir=/var/lib/mysql --socket=/run/mysqld/mysqld.sock > /var/log/mariadbd.log 2>&1 &)
-fi
-for _ in $(seq 60); do [ -S /run/mysqld/mysqld.sock ] && break; sleep 1; done
+database_up() { mariadb-admin --socket=/run/mysqld/mysqld.sock ping > /dev/null 2>&1; }
+for _ in $(seq 90); do
+    database_up && break
+    if ! pgrep -x mariadbd > /dev/null && ! pgrep -x mysqld > /dev/null; then
+        rm -f /run/mysqld/mysqld.sock
+        (mariadbd --user=mysql --datadir=/var/lib/mysql --socket=/run/mysqld/mysqld.sock >> /var/log/mariadbd.log 2>&1 &)
+    fi
+    sleep 1
+done
+database_up || { echo "MariaDB did not come up: see /var/log/mariadbd.log" >&2; tail -20 /var/log/mariadbd.log >&2; exit 1; }
 mariadb --socket=/run/mysqld/mysqld.sock -e "CREATE DATABASE IF NOT EXISTS slurm_acct_db;
     CREATE USER IF NOT EXISTS 'slurm'@'localhost' IDENTIFIED BY 'slurm';
     GRANT ALL ON slurm_acct_db.* TO 'slurm'@'localhost'; FLUSH PRIVILEGES;"
