@@ -135,6 +135,8 @@ DIAGNOSTICS = {
 
 
 def typed_frame(rows: list[dict] | pd.DataFrame, schema: dict[str, str]) -> pd.DataFrame:
+    if len(rows) == 0:  # e.g. no comparisons: a study without ws_td3 to compare against
+        return pd.DataFrame({column: pd.Series(dtype=dtype) for column, dtype in schema.items()})
     frame = pd.DataFrame(rows)
     missing = [c for c in schema if c not in frame.columns]
     if missing:
