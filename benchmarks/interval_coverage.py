@@ -1,11 +1,11 @@
 """Measured coverage of the study's bootstrap intervals over seeds (not a test: run it by hand).
 
-    python benchmarks/interval_coverage.py [--studies 1000] [--seeds 3 5 10 20 50 100]
+    python benchmarks/interval_coverage.py [--studies 1000] [--seeds 3 5 10 20 50 100] [--method BCa]
 
 Simulated studies with a known answer, as in tests/test_statistics.py: n runs whose
 returns are R_st = μ_t + N(0, 15²) around a mean curve with a clear dip and a clear peak.
 For each n it prints the share of studies whose interval (config/config.yaml's statistics
-section: confidence, method, resamples) covers the true m_0, max drop, max performance, Avg
+section: confidence, method, resamples; --method overrides the method) covers the true m_0, max drop, max performance, Avg
 and a paired difference of 5 (per-seed differences N(5, 10²)).
 """
 
@@ -41,8 +41,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--studies", type=int, default=1000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[3, 5, 10, 20, 50, 100])
+    parser.add_argument("--method", choices=["percentile", "basic", "BCa"], help="default: the config's")
     args = parser.parse_args()
     config = study_config.load([Path(__file__).resolve().parent.parent / "config" / "config.yaml"])
+    if args.method:
+        config["statistics"]["method"] = args.method
     bootstrap = Bootstrap.from_config(config)
     print(f"{bootstrap.confidence:.0%} {bootstrap.method} intervals, {bootstrap.resamples} resamples, "
           f"{args.studies} simulated studies per row")
