@@ -5,8 +5,8 @@
 Simulated studies with a known answer, as in tests/test_statistics.py: n runs whose
 returns are R_st = μ_t + N(0, 15²) around a mean curve with a clear dip and a clear peak.
 For each n it prints the share of studies whose interval (config/config.yaml's statistics
-section: confidence, method, resamples; --method overrides the method) covers the true m_0, max drop, max performance, Avg
-and a paired difference of 5 (per-seed differences N(5, 10²)).
+section: confidence, method, resamples; --method overrides the method) covers the true m_0,
+max drop, max performance, Avg and a paired difference of 5 (per-seed differences N(5, 10²)).
 """
 
 from __future__ import annotations
