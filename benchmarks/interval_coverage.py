@@ -41,11 +41,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--studies", type=int, default=1000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[3, 5, 10, 20, 50, 100])
-    parser.add_argument("--method", choices=["percentile", "basic", "BCa"], help="default: the config's")
+    parser.add_argument("--method", help="scipy's interval method (default: the config's)")
     args = parser.parse_args()
     config = study_config.load([Path(__file__).resolve().parent.parent / "config" / "config.yaml"])
-    if args.method:
+    if args.method:  # the config schema says which methods exist
         config["statistics"]["method"] = args.method
+        config = study_config.validate(config)
     bootstrap = Bootstrap.from_config(config)
     print(f"{bootstrap.confidence:.0%} {bootstrap.method} intervals, {bootstrap.resamples} resamples, "
           f"{args.studies} simulated studies per row")

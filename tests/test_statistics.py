@@ -141,13 +141,13 @@ def test_a_run_that_never_recovers_is_censored_and_counted():
     assert row["n_censored"] == 1 and row["mean_difference"] == pytest.approx((0 + 4000) / 2)
 
 
-
 def test_a_study_without_the_reference_method_has_an_empty_typed_comparison_table():
     from wsrl.tables import COMPARISONS
 
     table = compare(_run_rows("ppo_ws", [-10.0, -20.0, -5.0]), "ws_td3", censored_recovery=5000, bootstrap=BOOTSTRAP)
     assert table.empty and list(table.columns) == list(COMPARISONS)
     assert table.dtypes.astype(str).to_dict() == COMPARISONS
+
 
 # --- verdicts -----------------------------------------------------------------------------------------------------
 def test_verdict_rule_on_constructed_intervals():
