@@ -14,8 +14,11 @@ from wsrl import grid
 if not workflow.overwrite_configfiles:
     configfile: Path(workflow.basedir) / "config" / "config.yaml"
 
-# Validate before any job starts: a bad key or value stops here and names the key.
+# Validate before any job starts: a bad key or value stops here and names the key. The files are read
+# again strictly (Snakemake's YAML reader lets a key given twice win silently).
 try:
+    for path in workflow.overwrite_configfiles or [Path(workflow.basedir) / "config" / "config.yaml"]:
+        study_config.read_yaml(Path(path))
     STUDY = study_config.validate(dict(config))
 except study_config.ConfigError as error:
     raise WorkflowError(str(error))

@@ -28,10 +28,18 @@ resources:           # what each job asks a scheduler for: the cost model of wsr
 
 statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
   confidence: 0.95
-  resamples: 2000
-  method: percentile   # scipy.stats.bootstrap's method (percentile, basic or BCa)
+  resamples: 2000      # bootstrap methods, and the resamples behind claim d's shares
+  method: student_t    # student_t (jackknife se; covers 93-97% at 5 seeds), or scipy's percentile, basic, BCa
   seed: 0
   min_seeds: 3         # fewer seeds: a finding is inconclusive
+
+metrics:             # definitions behind the tables (README "Metrics")
+  final_evaluations: 3   # final performance: mean of a run's last evaluations (the paper's "in the long run")
+
+findings:            # the thresholds of results/findings.md's rules (README "Statistics")
+  severe_drop: 0.25        # (a) "severe": a max drop of more than this fraction of |R_0|
+  most_of_the_drop: 0.5    # (b) "most of the drop": more than this fraction of WS-TD3's drop removed
+  not_reduced_margin: 0.25 # (e) "not significantly reduced": removes less than this fraction of the drop
 
 td3:                 # Fujimoto et al. 2018, README "The protocol"
   hidden_sizes: [256, 256]

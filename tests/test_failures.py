@@ -116,7 +116,7 @@ def test_an_expert_that_diverges_says_so(smoke, tmp_path):
     config["td3"]["critic_lr"] = 1e30
     config["envs"] = {"HalfCheetah-v5": config["envs"]["HalfCheetah-v5"]}
     config["diagnostics"]["envs"] = []
-    result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--seed", "0")
+    result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--level", "5")
     assert result.returncode == 2
     assert "diverged at step" in result.stderr and "before reaching level(s)" in result.stderr
     assert "not reached within" not in result.stderr
@@ -136,7 +136,7 @@ def _planned(workdir: Path, config: dict) -> dict[str, int]:
     return counts
 
 
-RESULTS = {"aggregate", "findings", "plot", "all"}
+RESULTS = {"aggregate", "findings", "paper_comparison", "plot", "all"}
 DIAGNOSTICS = {"diagnose", "diagnostics_tables", "diagnostic_figures", "diagnostic_fig7", "findings", "all"}
 RUNS = {"pretrain", "warmstart"}
 
@@ -147,11 +147,18 @@ RUNS = {"pretrain", "warmstart"}
     (lambda c: c["envs"]["FetchPush-v4"]["methods"].append("bc_policy_penalty"), {"warmstart"} | RESULTS),
     (lambda c: c["methods"]["ccl_pqd"]["alphas"].append(1e-3), {"warmstart"} | RESULTS),
     (lambda c: c["methods"]["ccl_pqd"].update(noise_samples=60), {"warmstart"} | RESULTS),
-    (lambda c: c["phases"].update(critic_only_steps=500), RUNS | RESULTS | DIAGNOSTICS),
-    (lambda c: c["phases"].update(total_steps=2700), {"train_expert", "rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
+    (lambda c: c["phases"].update(critic_only_steps=900), RUNS | RESULTS | DIAGNOSTICS),
+    # the experts and pretrainings do not read the runs' length: only the runs and the baseline rerun
+    (lambda c: c["phases"].update(total_steps=2700), {"td3_baseline", "warmstart", "diagnostic_fig7"} | RESULTS),
     (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS),
     (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}),
     (lambda c: c["statistics"].update(resamples=400), RESULTS),
+    (lambda c: c["findings"].update(severe_drop=0.3), {"findings", "all"}),
+    (lambda c: c["metrics"].update(final_evaluations=2), RESULTS),
+    # min_seeds is a rule of the findings and of Fig 12's front, not of the intervals aggregate computes
+    (lambda c: c["statistics"].update(min_seeds=3), {"findings", "plot", "all"}),
+    # the diagnostics figures show the first configured seed; the findings pair seeds in no order
+    (lambda c: c["diagnostics"].update(seeds=c["diagnostics"]["seeds"][::-1]), {"diagnostic_figures", "all"}),
     (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS),
     (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
 ])
@@ -168,7 +175,37 @@ def test_adding_a_method_to_an_env_plans_exactly_its_runs(smoke_study, smoke):
     planned = _planned(smoke_study, config)
     assert planned["warmstart"] == len(config["methods"]["bc_policy_penalty"]["alphas"]) * len(config["seeds"])
     assert {k: v for k, v in planned.items() if k != "warmstart"} == {"aggregate": 1, "findings": 1, "plot": 1,
-                                                                       "all": 1}
+                                                                       "paper_comparison": 1, "all": 1}
+
+
+@pytest.mark.study
+def test_adding_an_expert_level_plans_only_that_levels_jobs(smoke_study, smoke):
+    """Levels [5, 30] -> [5, 30, 31]: the new level's expert, demonstrations, BC, pretrainings, runs and
+    diagnostics, and the results; nothing of levels 5 and 30 (it planned 112 jobs, 90 of them theirs)."""
+    config = copy.deepcopy(smoke)
+    config["envs"]["HalfCheetah-v5"]["expert"]["levels"] = [5, 30, 31]
+    planned = _planned(smoke_study, config)
+    new = [k for k in grid.warmstart_runs(study_config.validate(config)) if k.level == "31"]
+    assert planned["train_expert"] == planned["rollout"] == planned["bc"] == 1
+    assert planned["warmstart"] == len(new)
+    assert planned["pretrain"] == len({k.pretrain_checkpoint for k in new} - {None})
+    assert planned["diagnose"] == len(config["diagnostics"]["seeds"])
+    assert "td3_baseline" not in planned
+
+
+@pytest.mark.study
+def test_a_study_without_diagnostics_builds_without_their_tables(smoke_study, smoke, tmp_path):
+    """`diagnostics: {envs: []}`: no diagnose job, no diagnostics table or figure, and the study still builds
+    (it failed with `No objects to concatenate` in diagnostics_tables)."""
+    config = copy.deepcopy(smoke)
+    config["diagnostics"]["envs"] = []
+    study_copy(smoke_study, tmp_path)
+    planned = _planned(tmp_path, config)
+    assert not set(planned) & {"diagnose", "diagnostics_tables", "diagnostic_figures", "diagnostic_fig7"}
+    snakemake(tmp_path, "-j2", "--configfile", str(tmp_path / "changed.yaml"))
+    assert not (tmp_path / grid.DIAGNOSTICS_DIR).exists()
+    findings = pd.read_parquet(tmp_path / grid.FINDINGS)
+    assert "g" not in set(findings["claim"]) and {"a", "c", "d"} <= set(findings["claim"])
 
 
 # --- 3. out-of-range settings ------------------------------------------------------------------------------
@@ -238,6 +275,58 @@ def test_a_curve_copied_to_another_runs_path_is_refused(smoke_study, smoke_confi
 
 
 @pytest.mark.study
+def test_a_curve_made_by_hand_with_other_settings_is_refused_naming_the_setting(smoke_study, smoke_config, tmp_path,
+                                                                                  monkeypatch):
+    """`python -m wsrl warmstart ... --config smoke.yaml other.yaml` replaces a run's curve; Snakemake then plans
+    only the results. aggregate compares the curve's recorded settings with this config's and refuses."""
+    from wsrl.stages import aggregate
+
+    study_copy(smoke_study, tmp_path, "runs")
+    key = next(k for k in grid.warmstart_runs(smoke_config) if k.method == "ccl_pqd" and k.env == "HalfCheetah-v5")
+    other = copy.deepcopy(smoke_config)
+    other["methods"]["ccl_pqd"]["noise_samples"] = 60
+    result = _wsrl(tmp_path, other, "warmstart", "--env", key.env, "--level", key.level, "--source", key.source,
+                   "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
+    assert result.returncode == 0, result.stderr
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(CheckpointError, match=rf"run curve {key.curve} was made with other settings than this "
+                                              r"config's \(method.noise_samples: 60 -> \d+"):
+        aggregate.run(smoke_config)
+
+
+@pytest.mark.study
+def test_diverged_runs_are_no_evidence_in_any_table(smoke_study, smoke, tmp_path, monkeypatch):
+    """ppo_ws with lr 1e30: every PPO run diverges at the first policy update. The findings said claim f was
+    supported, run_metrics said recovered with a drop of 0, comparisons P(improvement) 1."""
+    from wsrl.stages import aggregate, findings, warmstart
+
+    config = copy.deepcopy(smoke)
+    config["methods"]["ppo_ws"]["lr"] = 1e30
+    config = study_config.validate(config)
+    study_copy(smoke_study, tmp_path, "runs")
+    monkeypatch.chdir(tmp_path)
+    ppo = [k for k in grid.warmstart_runs(config) if k.method == "ppo_ws"]
+    for key in ppo:
+        warmstart.warmstart(config, key.env, key.level, key.source, key.method, key.alpha, key.seed)
+        assert pd.read_parquet(key.curve)["diverged_at"].notna().all()
+    aggregate.run(config)
+    runs = pd.read_parquet(grid.RUN_METRICS)
+    mine = runs[runs["method"] == "ppo_ws"]
+    assert len(mine) == len(ppo) and mine["diverged_at"].notna().all()
+    assert mine["max_drop"].isna().all() and mine["recovered"].isna().all() and mine["recovery_steps"].isna().all()
+    comparisons = pd.read_parquet(grid.COMPARISONS)
+    paired = comparisons[comparisons["method"] == "ppo_ws"]
+    assert (paired["n_pairs"] == 0).all() and paired["prob_improvement"].isna().all()
+    assert (paired["n_diverged"] == len(config["methods"]["ppo_ws"].get("seeds", config["seeds"]))).all()
+    findings.run(config)
+    table = pd.read_parquet(grid.FINDINGS)
+    f = table[table["claim"] == "f"]
+    assert len(f) and (f["verdict"] == "inconclusive").all() and (f["n_diverged"] > 0).all()
+    assert f["notes"].str.contains("diverged run").all()
+    assert "diverged run(s) left out" in Path(grid.FINDINGS_MD).read_text()
+
+
+@pytest.mark.study
 def test_a_curve_of_a_shorter_run_is_refused(smoke_study, smoke_config, tmp_path, monkeypatch):
     from wsrl.stages import aggregate
 
@@ -293,7 +382,8 @@ def test_an_unknown_method_in_a_scripted_envs_list_names_the_key(smoke):
      "--pretrain bogus: HalfCheetah-v5 is configured with actor"),
     (["warmstart", "--env", "HalfCheetah-v5", "--level", "5", "--source", "bc", "--method", "ws_td3", "--alpha",
       "none", "--seed", "7"], "--seed 7: HalfCheetah-v5 is configured with 0, 1"),
-    (["train-expert", "--env", "HalfCheetah-v5", "--seed", "9"], "--seed 9: HalfCheetah-v5 is configured with 0, 1"),
+    (["td3-baseline", "--env", "HalfCheetah-v5", "--seed", "9"], "--seed 9: HalfCheetah-v5 is configured with 0, 1"),
+    (["train-expert", "--env", "HalfCheetah-v5", "--level", "7"], "--level 7: HalfCheetah-v5 is configured with 5, 30"),
 ])
 def test_bad_stage_arguments_get_a_message(smoke, tmp_path, args, message):
     result = _wsrl(tmp_path, smoke, *args)

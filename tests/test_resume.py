@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import copy
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -163,42 +164,184 @@ def test_a_killed_pretraining_resumes_bit_identical(smoke_study, references, tmp
     _no_temporaries(resumed / checkpoint.parent)
 
 
-@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
-def test_a_killed_expert_run_resumes_bit_identical(references, tmp_path, how):
-    config, build = references
+def _expert_config(config: dict, level: float = 5, max_steps: int | None = None) -> dict:
     config = copy.deepcopy(config)
     config["resume"]["every_steps"] = 500
     config["envs"] = {"HalfCheetah-v5": {**config["envs"]["HalfCheetah-v5"], "methods": ["ws_td3"]}}
-    config["envs"]["HalfCheetah-v5"]["expert"]["levels"] = [5]
-    args = ("train-expert", "--env", "HalfCheetah-v5", "--seed", "0")
+    config["envs"]["HalfCheetah-v5"]["expert"]["levels"] = [level]
+    if max_steps is not None:
+        config["envs"]["HalfCheetah-v5"]["expert"]["max_steps"] = max_steps
+    config["diagnostics"]["envs"] = []
+    return config
+
+
+def _expert_files(level: str) -> list[Path]:
+    return [Path(grid.snapshot_path("HalfCheetah-v5", level)), Path(grid.snapshot_buffer_path("HalfCheetah-v5", level))]
+
+
+@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
+def test_a_killed_expert_run_resumes_bit_identical(references, tmp_path, how):
+    config, build = references
+    config = _expert_config(config)
+    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "5")
     reference = build("expert", config, args, copied=None)
     resumed = tmp_path / "resumed"
     resumed.mkdir()
-    key = grid.RunKey.baseline("HalfCheetah-v5", 0)
-    _interrupt(resumed, config, args, resumed / key.directory / RESUME_DIR, how, seed=11)
-    pd.testing.assert_frame_equal(_curve(resumed / key.curve), _curve(reference / key.curve))
-    for name in ("5.pt", "5.buffer.pt"):
-        snapshot = Path(grid.TD3_SNAPSHOTS.format(env="HalfCheetah-v5", seed=0)) / name
-        assert _content(resumed / snapshot) == _content(reference / snapshot), name
-    _no_temporaries(resumed / key.directory)
+    directory = Path(grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="5"))
+    _interrupt(resumed, config, args, resumed / directory / RESUME_DIR, how, seed=11)
+    curve = Path(grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="5"))
+    pd.testing.assert_frame_equal(_curve(resumed / curve), _curve(reference / curve))
+    for path in _expert_files("5"):
+        assert _content(resumed / path) == _content(reference / path), path
+    _no_temporaries(resumed / directory)
 
 
-def test_a_resume_state_of_other_settings_is_refused(smoke_study, fast_resume, tmp_path):
-    key = next(k for k in grid.warmstart_runs(fast_resume) if k.method == "ws_td3" and k.env == "HalfCheetah-v5")
-    args = ("warmstart", "--env", key.env, "--level", key.level, "--source", key.source, "--method", key.method,
-            "--alpha", key.alpha, "--seed", str(key.seed))
-    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
-    process = _stage(workdir, fast_resume, *args)
-    state = workdir / key.directory / RESUME_DIR / "state.pt"
+def _sigterm_after_first_save(workdir: Path, config: dict, args: tuple[str, ...], resume_dir: Path) -> None:
+    process = _stage(workdir, config, *args)
+    state = resume_dir / "state.pt"
     while not state.exists() and process.poll() is None:
         time.sleep(0.02)
     process.send_signal(signal.SIGTERM)
     assert _finish(process)[0] == PREEMPTED_EXIT
+
+
+def _ws_td3_key(config: dict, seed: int = 0) -> grid.RunKey:
+    return next(k for k in grid.warmstart_runs(config) if k.method == "ws_td3" and k.env == "HalfCheetah-v5"
+                and k.seed == seed)
+
+
+def test_a_resume_state_of_other_settings_is_discarded_not_continued(smoke_study, fast_resume, tmp_path):
+    key = _ws_td3_key(fast_resume)
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
+    resume_dir = workdir / key.directory / RESUME_DIR
+    _sigterm_after_first_save(workdir, fast_resume, _warmstart_args(key), resume_dir)
     changed = copy.deepcopy(fast_resume)
-    changed["phases"]["total_steps"] = 2700
-    code, _, err = _finish(_stage(workdir, changed, *args))
-    assert code == 2 and "was saved with other settings" in err
-    assert f"delete {state.parent.relative_to(workdir)} to start the run over" in err
+    changed["diagnostics"]["checkpoint_steps"] = [1800]
+    code, out, err = _finish(_stage(workdir, changed, *_warmstart_args(key)))
+    assert code == 0, err
+    assert "discarding the resume state" in out and "checkpoint_steps" in out and "resuming from step" not in out
+
+
+def test_a_resume_state_of_another_seed_is_discarded(smoke_study, fast_resume, tmp_path):
+    """Another seed's .resume/ copied into a run's directory: not taken (it was, and gave a hybrid curve)."""
+    mine, other = _ws_td3_key(fast_resume, 0), _ws_td3_key(fast_resume, 1)
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
+    _sigterm_after_first_save(workdir, fast_resume, _warmstart_args(other), workdir / other.directory / RESUME_DIR)
+    shutil.copytree(workdir / other.directory / RESUME_DIR, workdir / mine.directory / RESUME_DIR)
+    code, out, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(mine)))
+    assert code == 0, err
+    assert "discarding the resume state" in out and "it is another run's (seed: 1 -> 0)" in out
+    pd.testing.assert_frame_equal(_curve(workdir / mine.curve), _curve(smoke_study / mine.curve))
+
+
+def test_a_longer_run_continues_a_shorter_runs_state(smoke_study, fast_resume, references, tmp_path):
+    """total_steps raised after a kill: the TD3-loop run continues, to the same numbers as a run of the longer
+    length from the start."""
+    _, build = references
+    key = _ws_td3_key(fast_resume)
+    longer = copy.deepcopy(fast_resume)
+    longer["phases"]["total_steps"] = 2700
+    reference = build("longer", longer, _warmstart_args(key))
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
+    _sigterm_after_first_save(workdir, fast_resume, _warmstart_args(key), workdir / key.directory / RESUME_DIR)
+    code, out, err = _finish(_stage(workdir, longer, *_warmstart_args(key)))
+    assert code == 0, err
+    assert "total_steps raised from 2400 to 2700" in out and "resuming from step" in out
+    _compare_run(reference, workdir, key, longer["diagnostics"]["checkpoint_steps"])
+
+
+def test_raising_an_experts_budget_continues_its_state(references, tmp_path):
+    """README's remedy for an unreachable level (raise max_steps) continues the saved run: same expert as a run
+    with the larger budget from the start."""
+    config, build = references
+    level = 30  # not reached within 1,000 steps in the smoke config
+    short, long = _expert_config(config, level, max_steps=1000), _expert_config(config, level, max_steps=6000)
+    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", str(level))
+    reference = build("expert-30", long, args, copied=None)
+    workdir = tmp_path / "run"
+    workdir.mkdir()
+    code, _, err = _finish(_stage(workdir, short, *args))
+    assert code == 2 and "not reached within config.envs.HalfCheetah-v5.expert.max_steps = 1000" in err, err
+    code, out, err = _finish(_stage(workdir, long, *args))
+    assert code == 0 and "resuming from step" in out, err
+    for path in _expert_files(str(level)):
+        assert _content(workdir / path) == _content(reference / path), path
+
+
+def test_a_run_killed_then_rebuilt_from_another_bc_actor_starts_over(smoke_study, smoke_config, tmp_path):
+    """The issue's probe: kill -9 a warm start after some saves, change bc.steps, rebuild BC and the pretraining
+    (as Snakemake does), rerun the warm start: it must not continue the old state (it did: its curve matched
+    neither config) but start over, to the numbers of a clean build with the new BC."""
+    config = copy.deepcopy(smoke_config)
+    config["resume"]["every_steps"] = 50
+    key = next(k for k in grid.warmstart_runs(config) if k.method == "ccl_pqd" and k.env == "HalfCheetah-v5"
+               and k.level == "5" and k.seed == 0)
+    changed = copy.deepcopy(config)
+    changed["bc"]["steps"] = 200
+    rebuild = [("bc", "--env", key.env, "--level", key.level),
+               ("pretrain", "--env", key.env, "--level", key.level, "--source", key.source, "--pretrain",
+                key.pretrain, "--seed", str(key.seed))]
+    clean = study_copy(smoke_study, tmp_path / "clean", "runs", "bc", "pretrain")
+    for args in [*rebuild, _warmstart_args(key)]:
+        code, _, err = _finish(_stage(clean, changed, *args))
+        assert code == 0, err
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs", "bc", "pretrain")
+    _interrupt_only(workdir, config, _warmstart_args(key), workdir / key.directory / RESUME_DIR, saves=4)
+    for args in rebuild:
+        code, _, err = _finish(_stage(workdir, changed, *args))
+        assert code == 0, err
+    code, out, err = _finish(_stage(workdir, changed, *_warmstart_args(key)))
+    assert code == 0, err
+    assert "discarding the resume state" in out and "its inputs changed since it was saved" in out, out
+    assert "resuming from step" not in out
+    pd.testing.assert_frame_equal(_curve(workdir / key.curve), _curve(clean / key.curve))
+
+
+def _interrupt_only(workdir: Path, config: dict, args: tuple[str, ...], resume_dir: Path, saves: int) -> None:
+    """kill -9 the stage after its state was saved `saves` times."""
+    process = _stage(workdir, config, *args)
+    seen, last = 0, None
+    while seen < saves and process.poll() is None:
+        state = resume_dir / "state.pt"
+        stamp = state.stat().st_mtime_ns if state.exists() else None
+        if stamp is not None and stamp != last:
+            seen, last = seen + 1, stamp
+        time.sleep(0.01)
+    assert process.poll() is None, "the run ended before it could be interrupted"
+    process.kill()
+    process.communicate()
+
+
+def test_a_live_process_keeps_its_resume_state(smoke_study, fast_resume, tmp_path):
+    key = _ws_td3_key(fast_resume)
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
+    first = _stage(workdir, fast_resume, *_warmstart_args(key))
+    lock = workdir / key.directory / RESUME_DIR / "owner.json"
+    while not lock.exists() and first.poll() is None:
+        time.sleep(0.02)
+    code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
+    assert code == 2 and f"held by a live process (PID {first.pid} on this host)" in err, err
+    first.kill()
+    first.communicate()
+
+
+@pytest.mark.parametrize("damage", ["state", "chunk"])
+def test_a_broken_resume_state_says_what_works(smoke_study, fast_resume, tmp_path, damage):
+    key = _ws_td3_key(fast_resume)
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
+    resume_dir = workdir / key.directory / RESUME_DIR
+    _sigterm_after_first_save(workdir, fast_resume, _warmstart_args(key), resume_dir)
+    if damage == "state":  # cut short, as by a full disk during a copy
+        data = (resume_dir / "state.pt").read_bytes()
+        (resume_dir / "state.pt").write_bytes(data[: len(data) // 2])
+    else:
+        (resume_dir / "buffer-0.pt").unlink()
+    code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
+    relative = resume_dir.relative_to(workdir)
+    assert code == 2 and f"delete the whole directory {relative} (rm -r {relative}) and rerun" in err, err
+    shutil.rmtree(resume_dir)  # ... and that works
+    code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
+    assert code == 0, err
 
 
 def test_outputs_honour_the_umask(tmp_path):

@@ -1,18 +1,24 @@
-"""Per-run metrics, intervals, paired comparisons and verdicts on hand-computed arrays; the intervals'
-coverage on simulated studies with a known answer."""
+"""Per-run metrics, intervals, tests, paired comparisons on hand-computed arrays; the intervals' coverage
+on simulated studies with a known answer."""
 
 from __future__ import annotations
 
+import csv
 import math
+import warnings
+from importlib import resources
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from wsrl.metrics import GroupCurves, compare, run_metrics, summarise, tail_mean
-from wsrl.statistics import CONTRADICTED, INCONCLUSIVE, SUPPORTED, Bootstrap, probability_greater, verdict
+from benchmarks import interval_coverage
+from wsrl.metrics import VALUE, GroupCurves, compare, run_metrics, summarise, tail_mean
+from wsrl.statistics import (CONTRADICTED, INCONCLUSIVE, SUPPORTED, Intervals, decide, holm, mean_interval,
+                             probability_greater)
 
-BOOTSTRAP = Bootstrap(confidence=0.95, resamples=999, method="percentile", seed=0)
+BOOTSTRAP = Intervals(confidence=0.95, method="percentile", resamples=999, seed=0)
+STUDENT_T = Intervals(confidence=0.95, method="student_t", resamples=999, seed=0)
 
 
 def _run(returns, every=10, method="m", seed=0, alpha=math.nan, diverged_at=None):
@@ -25,10 +31,11 @@ def _run(returns, every=10, method="m", seed=0, alpha=math.nan, diverged_at=None
 # --- per run -------------------------------------------------------------------------------------------------
 def test_run_metrics_on_a_hand_computed_curve():
     # steps 0..70, policy from step 20: R_0 = 10, drops to 2 at step 30, back at >= 10 at step 50
-    r = run_metrics(_run([10, 10, 10, 2, 6, 12, 8, 14]), policy_start=20)
+    r = run_metrics(_run([10, 10, 10, 2, 6, 12, 8, 14]), policy_start=20, final_evaluations=3)
     assert r["initial_return"] == 10 and r["min_return"] == 2 and r["max_return"] == 14
     assert r["max_drop"] == -8 and r["max_performance"] == 14
     assert r["avg_return"] == pytest.approx(72 / 8)
+    assert r["final_performance"] == pytest.approx((12 + 8 + 14) / 3)  # the last 3 evaluations
     assert r["recovery_steps"] == 50 - 20 and r["recovered"]
     # policy-phase evaluations: steps 30..70 -> max(0, 10 - R) = 8, 4, 0, 2, 0
     assert r["dip_area"] == pytest.approx(14 / 5)
@@ -42,11 +49,20 @@ def test_run_metrics_on_a_hand_computed_curve():
 
 
 def test_recovery_is_zero_without_a_drop_and_nan_without_a_comeback():
-    never_below = run_metrics(_run([5, 5, 6, 7]), policy_start=10)
+    never_below = run_metrics(_run([5, 5, 6, 7]), policy_start=10, final_evaluations=1)
     assert never_below["recovery_steps"] == 0 and never_below["recovered"] and never_below["dip_area"] == 0
-    never_back = run_metrics(_run([5, 5, 1, 2, 4]), policy_start=10)
+    never_back = run_metrics(_run([5, 5, 1, 2, 4]), policy_start=10, final_evaluations=1)
     assert math.isnan(never_back["recovery_steps"]) and not never_back["recovered"]
     assert never_back["dip_area"] == pytest.approx((4 + 3 + 1) / 3)
+
+
+def test_a_diverged_run_has_no_outcome_values():
+    """A run that diverged before its policy phase: no max drop of 0, no recovery (it is no evidence)."""
+    r = run_metrics(_run([5, 5, 5], diverged_at=25), policy_start=20, final_evaluations=1)
+    assert r["initial_return"] == 5 and r["n_evaluations"] == 3
+    assert r["recovered"] is pd.NA
+    assert all(math.isnan(r[k]) for k in ("max_drop", "max_performance", "final_performance", "recovery_steps",
+                                          "dip_area", "var_95"))
 
 
 def test_tail_means_follow_chan_et_al():
@@ -58,18 +74,18 @@ def test_tail_means_follow_chan_et_al():
 # --- per group, with intervals ------------------------------------------------------------------------------
 def test_group_values_are_those_of_the_mean_curve_and_pool_policy_phase_differences():
     group = pd.concat([_run([10, 10, 2, 8, 14], seed=0), _run([12, 12, 4, 10, 12], seed=1)])
-    values = GroupCurves.of(group, policy_start=10).values(np.arange(2))
+    values = GroupCurves.of(group, policy_start=10, final_evaluations=2).values(np.arange(2))
     # m = [11, 11, 3, 9, 13]; differences from step 10 on: seed 0: -8, 6, 6; seed 1: -8, 6, 2
-    initial, low, high, avg, drop, perf, var95, *_ = values
-    assert (initial, low, high, drop, perf) == (11, 3, 13, -8, 13) and avg == pytest.approx(47 / 5)
+    initial, low, high, avg, drop, perf, final, var95, *_ = values
+    assert (initial, low, high, drop, perf, final) == (11, 3, 13, -8, 13, 11) and avg == pytest.approx(47 / 5)
     assert var95 == pytest.approx(-8.0)
 
 
 def test_summary_intervals_bracket_the_estimate_and_are_reproducible():
     rng = np.random.default_rng(3)
     curves = pd.concat([_run(100 + 10 * rng.standard_normal(6), seed=s) for s in range(8)])
-    first = summarise(curves, list(range(0, 60, 10)), {"m": 20}, BOOTSTRAP).iloc[0]
-    again = summarise(curves, list(range(0, 60, 10)), {"m": 20}, BOOTSTRAP).iloc[0]
+    first = summarise(curves, list(range(0, 60, 10)), {"m": 20}, BOOTSTRAP, 2).iloc[0]
+    again = summarise(curves, list(range(0, 60, 10)), {"m": 20}, BOOTSTRAP, 2).iloc[0]
     pd.testing.assert_series_equal(first, again)
     for name in ("initial_return", "max_drop", "avg_return", "var_95"):
         assert first[f"{name}_ci_low"] <= first[name] <= first[f"{name}_ci_high"]
@@ -78,31 +94,121 @@ def test_summary_intervals_bracket_the_estimate_and_are_reproducible():
 
 def test_a_value_every_resample_gives_alike_has_a_point_interval():
     curves = pd.concat([_run([7, 7, 7 + s], seed=s) for s in range(4)])  # every seed starts at 7
-    row = summarise(curves, [0, 10, 20], {"m": 20}, Bootstrap(0.95, 999, "BCa", 0)).iloc[0]
+    row = summarise(curves, [0, 10, 20], {"m": 20}, Intervals(0.95, "BCa", 999, 0), 1).iloc[0]
     assert row["initial_return"] == row["initial_return_ci_low"] == row["initial_return_ci_high"] == 7
 
 
 def test_one_seed_has_no_interval():
-    row = summarise(_run([1, 2, 3]), [0, 10, 20], {"m": 10}, BOOTSTRAP).iloc[0]
+    row = summarise(_run([1, 2, 3]), [0, 10, 20], {"m": 10}, BOOTSTRAP, 1).iloc[0]
     assert math.isnan(row["max_drop_ci_low"]) and math.isnan(row["max_drop_ci_high"])
+
+
+# --- intervals and tests on hand-built values ------------------------------------------------------------------
+def test_student_t_of_a_mean_is_the_textbook_t_interval():
+    x = np.array([3.0, 7.0, 4.0, 10.0, 6.0])
+    e = STUDENT_T.estimate(5, lambda index: np.stack([x[index].mean(axis=-1)]), "t")
+    half = 2.7764451051977987 * x.std(ddof=1) / math.sqrt(5)  # t_{0.975, 4}
+    assert e.point[0] == pytest.approx(6.0) and e.low[0] == pytest.approx(6.0 - half)
+    assert e.high[0] == pytest.approx(6.0 + half) and e.se[0] == pytest.approx(x.std(ddof=1) / math.sqrt(5))
+    assert (e.low[0], e.high[0]) == pytest.approx(mean_interval(x, 0.95))
+    # one-sided p of "mean > 4": Student's t with 4 degrees of freedom
+    t = (6.0 - 4.0) / e.se[0]
+    assert e.p_value(0, 4.0, ">") == pytest.approx(scipy_t_sf(t, 4))
+    assert e.p_value(0, 4.0, "<") == pytest.approx(1 - scipy_t_sf(t, 4))
+
+
+def scipy_t_sf(t, df):
+    import scipy.stats
+
+    return scipy.stats.t.sf(t, df)
+
+
+def test_student_t_of_the_mean_curves_dip_is_the_t_interval_of_the_per_seed_contrasts():
+    """Where leaving a seed out does not move the mean curve's argmin, the max drop's jackknife interval
+    is the t interval of R_s,t* - R_s,0 (t* = 2 here)."""
+    returns = np.array([[10, 9, 1, 8.0], [12, 11, 4, 9], [11, 10, 0, 12], [9, 9, 2, 10]])
+    curves = GroupCurves(np.arange(4) * 10, returns, 0, 1)
+    e = STUDENT_T.estimate(4, lambda index: curves.values(index)[[VALUE["max_drop"]]], "dip")
+    contrasts = returns[:, 2] - returns[:, 0]
+    assert e.point[0] == pytest.approx(contrasts.mean())
+    assert (e.low[0], e.high[0]) == pytest.approx(mean_interval(contrasts, 0.95))
+
+
+def test_one_undefined_resample_does_not_make_the_interval_nan():
+    """A ratio whose denominator is 0 in some resamples (0/0): the interval comes from the others."""
+    numerator, denominator = np.array([1.0, 2.0, 3.0, 0.0]), np.array([2.0, 2.0, 2.0, 0.0])
+
+    def ratio(index):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.stack([numerator[index].sum(axis=-1) / denominator[index].sum(axis=-1)])
+
+    e = BOOTSTRAP.estimate(4, ratio, "ratio")
+    assert e.degenerate[0] > 0  # resamples of seed 3 alone
+    assert np.isfinite(e.low[0]) and np.isfinite(e.high[0]) and e.low[0] <= e.point[0] <= e.high[0]
+    assert math.isfinite(e.p_value(0, 0.0, ">"))
+
+
+def test_one_undefined_leave_one_out_value_does_not_make_the_t_interval_nan():
+    """Leaving seed 3 out gives 0/0: the jackknife runs on the other three leave-one-out values."""
+    numerator, denominator = np.array([1.0, 2.0, 3.0, 0.0]), np.array([0.0, 0.0, 0.0, 2.0])
+
+    def ratio(index):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.stack([numerator[index].sum(axis=-1) / denominator[index].sum(axis=-1)])
+
+    e = STUDENT_T.estimate(4, ratio, "ratio")
+    assert e.degenerate[0] == 1 and np.isfinite(e.low[0]) and np.isfinite(e.high[0])
+    defined = np.array([5.0, 4.0, 3.0]) / 2.0  # leaving out seeds 0, 1, 2
+    se = math.sqrt(2 / 3 * np.sum((defined - defined.mean()) ** 2))
+    assert e.se[0] == pytest.approx(se)
+
+
+def test_holm_adjusts_a_hand_built_family():
+    # sorted p: 0.01, 0.02, 0.04 -> 3 * 0.01, max(0.03, 2 * 0.02), max(0.04, 1 * 0.04)
+    assert holm([0.04, 0.01, 0.02]).tolist() == pytest.approx([0.04, 0.03, 0.04])
+    assert holm([0.3, float("nan")]).tolist() == pytest.approx([0.6, 1.0])  # NaN: no test, counts as 1
+
+
+def test_decide_on_constructed_p_values():
+    assert decide(0.01, 0.99, 0.025, n=5, min_seeds=3) == SUPPORTED
+    assert decide(0.99, 0.01, 0.025, n=5, min_seeds=3) == CONTRADICTED
+    assert decide(0.2, 0.8, 0.025, n=5, min_seeds=3) == INCONCLUSIVE
+    assert decide(0.01, 0.99, 0.025, n=2, min_seeds=3) == INCONCLUSIVE  # too few seeds
+    assert decide(float("nan"), float("nan"), 0.025, n=5, min_seeds=3) == INCONCLUSIVE
 
 
 # --- coverage ---------------------------------------------------------------------------------------------
 TRUE_MEAN = np.array([100, 100, 100, 20, 50, 80, 110, 120, 125, 160.0])  # a clear dip, a clear peak
 
 
-def test_intervals_cover_the_true_value_in_about_95_percent_of_simulated_studies():
-    """1,000 studies of 100 seeds, R_st = μ_t + N(0, 15²): the 95% intervals of m_0, max drop, max
-    performance, Avg and of a paired difference must cover the truth in 92-98% of them. (With
-    few seeds the same intervals cover less: README "Statistics" gives the measured coverage.)"""
+def test_the_default_intervals_cover_93_to_97_percent_at_5_seeds():
+    """The config's interval method on 1,000 simulated studies of 5 seeds (benchmarks/interval_coverage.py):
+    each quantity the study reports with an interval is covered in 93-97% of them, and the coverage table
+    findings.md quotes holds exactly this measurement."""
+    from wsrl import config as study_config
+
+    method = study_config.load(["config/config.yaml"])["statistics"]["method"]
+    measured = interval_coverage.coverage(interval_coverage.intervals_of(method), 5, 1000, "normal")
+    assert all(0.93 <= c <= 0.97 for c in measured), dict(zip(interval_coverage.QUANTITIES, measured))
+    table = {r["quantity"]: float(r["coverage"]) for r in csv.DictReader(
+        resources.files("wsrl").joinpath("interval_coverage.csv").read_text().splitlines())
+        if r["method"] == method and r["variant"] == "normal" and r["seeds"] == "5"}
+    assert [table[q] for q in interval_coverage.QUANTITIES] == pytest.approx(measured.tolist(), abs=5e-5)
+
+
+def test_bootstrap_intervals_cover_the_true_value_in_about_95_percent_of_studies_of_100_seeds():
+    """1,000 studies of 100 seeds, R_st = μ_t + N(0, 15²): the 95% percentile intervals of m_0, max drop,
+    max performance, Avg and of a paired difference must cover the truth in 92-98% of them. (With
+    few seeds they cover less: README "Statistics" gives the measured coverage.)"""
     rng = np.random.default_rng(2026)
-    bootstrap = Bootstrap(0.95, 499, "percentile", 7)
+    bootstrap = Intervals(0.95, "percentile", 499, 7)
     truth = np.array([TRUE_MEAN[0], TRUE_MEAN.min() - TRUE_MEAN[0], TRUE_MEAN.max(), TRUE_MEAN.mean()])
     hits, paired_hits, studies, n = np.zeros(4), 0, 1000, 100
     steps = np.arange(len(TRUE_MEAN)) * 10
+    rows = [VALUE[k] for k in ("initial_return", "max_drop", "max_performance", "avg_return")]
     for study in range(studies):
-        runs = GroupCurves(steps, TRUE_MEAN + 15 * rng.standard_normal((n, len(TRUE_MEAN))), 2)
-        _, low, high = bootstrap.interval(n, lambda index, g=runs: g.values(index)[[0, 4, 5, 3]], f"study {study}")
+        runs = GroupCurves(steps, TRUE_MEAN + 15 * rng.standard_normal((n, len(TRUE_MEAN))), 2, 1)
+        _, low, high = bootstrap.interval(n, lambda index, g=runs: g.values(index)[rows], f"study {study}")
         hits += (low <= truth) & (truth <= high)
         differences = 5.0 + 10 * rng.standard_normal(n)  # a paired effect of 5
         _, low, high = bootstrap.interval(n, lambda index, d=differences: np.stack([d[index].mean(axis=-1)]),
@@ -117,14 +223,15 @@ def _run_rows(method, values, recovered=True):
     n = len(values)
     return pd.DataFrame({"env": "E", "expert_level": "1", "source": "bc", "method": method, "alpha": math.nan,
                          "seed": np.arange(n), "max_drop": values, "max_performance": np.asarray(values) + 100.0,
-                         "recovery_steps": np.where(recovered, 1000.0, np.nan), "recovered": recovered,
-                         "dip_area": -np.asarray(values, dtype=float),
+                         "recovery_steps": np.where(recovered, 1000.0, np.nan),
+                         "recovered": pd.array(np.broadcast_to(recovered, n), dtype="boolean"),
+                         "final_performance": np.asarray(values) + 50.0, "dip_area": -np.asarray(values, dtype=float),
                          "diverged_at": pd.array([None] * n, dtype="Int64")})
 
 
 def test_paired_comparison_against_the_reference_by_seed():
     runs = pd.concat([_run_rows("ws_td3", [-50.0, -40.0, -60.0, -30.0]), _run_rows("ccl", [-10.0, -20.0, -5.0, -25.0])])
-    table = compare(runs, "ws_td3", censored_recovery=5000, bootstrap=BOOTSTRAP).set_index("metric")
+    table = compare(runs, "ws_td3", censored_recovery=5000, intervals=BOOTSTRAP).set_index("metric")
     drop = table.loc["max_drop"]
     assert drop["mean_difference"] == pytest.approx(np.mean([40, 20, 55, 5]))
     assert drop["ci_low"] <= drop["mean_difference"] <= drop["ci_high"] and drop["n_pairs"] == 4
@@ -137,53 +244,34 @@ def test_paired_comparison_against_the_reference_by_seed():
 
 def test_a_run_that_never_recovers_is_censored_and_counted():
     runs = pd.concat([_run_rows("ws_td3", [-50.0, -40.0]), _run_rows("ccl", [-10.0, -20.0], recovered=[True, False])])
-    row = compare(runs, "ws_td3", censored_recovery=5000, bootstrap=BOOTSTRAP).set_index("metric").loc["recovery_steps"]
+    row = compare(runs, "ws_td3", censored_recovery=5000, intervals=BOOTSTRAP).set_index("metric").loc["recovery_steps"]
     assert row["n_censored"] == 1 and row["mean_difference"] == pytest.approx((0 + 4000) / 2)
 
 
 def test_a_study_without_the_reference_method_has_an_empty_typed_comparison_table():
     from wsrl.tables import COMPARISONS
 
-    table = compare(_run_rows("ppo_ws", [-10.0, -20.0, -5.0]), "ws_td3", censored_recovery=5000, bootstrap=BOOTSTRAP)
+    table = compare(_run_rows("ppo_ws", [-10.0, -20.0, -5.0]), "ws_td3", censored_recovery=5000, intervals=BOOTSTRAP)
     assert table.empty and list(table.columns) == list(COMPARISONS)
     assert table.dtypes.astype(str).to_dict() == COMPARISONS
 
 
-# --- verdicts -----------------------------------------------------------------------------------------------------
-def test_verdict_rule_on_constructed_intervals():
-    assert verdict(-30.0, -5.0, "<", n=5, min_seeds=3) == SUPPORTED  # wholly below 0: the paper's side
-    assert verdict(2.0, 9.0, "<", n=5, min_seeds=3) == CONTRADICTED  # wholly on the other side
-    assert verdict(-4.0, 3.0, "<", n=5, min_seeds=3) == INCONCLUSIVE  # straddles 0
-    assert verdict(-30.0, -5.0, "<", n=2, min_seeds=3) == INCONCLUSIVE  # too few seeds
-    assert verdict(0.6, 0.9, ">", n=5, min_seeds=3, threshold=0.5) == SUPPORTED
-    assert verdict(0.1, 0.4, ">", n=5, min_seeds=3, threshold=0.5) == CONTRADICTED
-    assert verdict(float("nan"), 1.0, ">", n=5, min_seeds=3) == INCONCLUSIVE
+def test_pairs_with_a_diverged_run_are_left_out_and_counted():
+    reference = _run_rows("ws_td3", [-50.0, -40.0, -60.0])
+    mine = _run_rows("ccl", [-10.0, -20.0, -5.0])
+    mine["diverged_at"] = pd.array([None, 700, None], dtype="Int64")
+    row = compare(pd.concat([reference, mine]), "ws_td3", 5000, BOOTSTRAP).set_index("metric").loc["max_drop"]
+    assert row["n_pairs"] == 2 and row["n_diverged"] == 1 and row["n_diverged_reference"] == 0
+    assert row["mean_difference"] == pytest.approx(np.mean([40.0, 55.0]))  # seeds 0 and 2 only
 
 
-def test_findings_give_each_verdict_on_constructed_studies():
-    """WS-TD3 dips deep (a: supported); CCL-PQD dips deeper on every seed (c: contradicted); PPO
-    dips like WS-TD3 give or take noise (f, max drop: inconclusive)."""
-    from wsrl.metrics import compare, run_table
-    from wsrl.stages.findings import findings
-
-    config = {"phases": {"collection_steps": 10, "critic_only_steps": 10, "total_steps": 60},
-              "td3": {"random_steps": 10}, "statistics": {"confidence": 0.95, "resamples": 999,
-                                                          "method": "percentile", "seed": 0, "min_seeds": 3}}
-    rng = np.random.default_rng(0)
-    shapes = {("ws_td3", math.nan): [100, 100, 100, 20, 60, 110, 120],
-              ("ccl_pqd", 0.01): [100, 100, 100, 0, 30, 90, 100],
-              ("ppo_ws", math.nan): [100, 100, 100, 20, 60, 80, 90]}
-    curves = []
-    for (method, alpha), shape in shapes.items():
-        for seed in range(6):
-            noise = np.r_[0, 0, 0, rng.normal(0, 2 if method != "ppo_ws" else 40, 4)]
-            curves.append(_run(np.asarray(shape, float) + noise, method=method, seed=seed, alpha=alpha))
-    curves = pd.concat(curves, ignore_index=True)
-    starts = {m: 20 for m, _ in shapes}
-    summary = summarise(curves, list(range(0, 70, 10)), starts, BOOTSTRAP)
-    comparisons = compare(run_table(curves, starts), "ws_td3", censored_recovery=50, bootstrap=BOOTSTRAP)
-    table = findings(config, summary, comparisons, curves, None).set_index(["claim", "quantity"])["verdict"]
-    assert table.loc[("a", "max drop of the mean curve")] == SUPPORTED
-    assert table.loc[("c", "paired difference of max drop vs WS-TD3")] == CONTRADICTED
-    assert table.loc[("f", "paired difference of max drop vs WS-TD3")] == INCONCLUSIVE
-    assert set(table.index.get_level_values("claim")) == {"a", "c", "d", "f"}
+def test_a_comparison_with_no_pairs_is_a_typed_row_without_warnings():
+    """Every pair lost a run: rows with n_pairs = 0 and no values, no RuntimeWarning."""
+    reference = _run_rows("ws_td3", [-50.0, -40.0])
+    mine = _run_rows("ccl", [-10.0, -20.0])
+    mine["diverged_at"] = pd.array([600, 600], dtype="Int64")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        table = compare(pd.concat([reference, mine]), "ws_td3", 5000, STUDENT_T)
+    assert (table["n_pairs"] == 0).all() and (table["n_diverged"] == 2).all()
+    assert table["mean_difference"].isna().all() and table["prob_improvement"].isna().all()

@@ -28,7 +28,7 @@ CURVE_DTYPES = {
     "critic_loss": "float64", "q_action_grad_norm": "float64", "wall_seconds": "float64", "diverged_at": "Int64",
 }
 VALUES = ("initial_return", "min_return", "max_return", "avg_return", "max_drop", "max_performance",
-          "var_95", "var_99", "var_99.9", "cvar_95", "cvar_99", "cvar_99.9")
+          "final_performance", "var_95", "var_99", "var_99.9", "cvar_95", "cvar_99", "cvar_99.9")
 SUMMARY_DTYPES = {
     "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
     "n_seeds": "int64", "n_diverged": "int64", "n_evaluations": "int64", "n_evaluations_dropped": "int64",
@@ -38,7 +38,8 @@ RUN_METRICS_DTYPES = {
     "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
     "seed": "int64", "diverged_at": "Int64", "policy_start": "int64", "n_evaluations": "int64",
     "initial_return": "float64", "min_return": "float64", "max_return": "float64", "avg_return": "float64",
-    "max_drop": "float64", "max_performance": "float64", "recovery_steps": "float64", "recovered": "bool",
+    "max_drop": "float64", "max_performance": "float64", "final_performance": "float64",
+    "recovery_steps": "float64", "recovered": "boolean",
     "dip_area": "float64", "var_95": "float64", "var_99": "float64", "var_99.9": "float64", "cvar_95": "float64",
     "cvar_99": "float64", "cvar_99.9": "float64", "short_term_risk": "float64", "long_term_risk": "float64",
 }
@@ -49,9 +50,17 @@ COMPARISON_DTYPES = {
     "ci_high": "float64", "prob_greater": "float64", "prob_improvement": "float64",
 }
 FINDINGS_DTYPES = {
-    "claim": "string", "statement": "string", "env": "string", "expert_level": "string", "source": "string",
-    "method": "string", "alpha": "float64", "quantity": "string", "value": "float64", "ci_low": "float64",
-    "ci_high": "float64", "threshold": "float64", "expected": "string", "n_seeds": "int64", "verdict": "string",
+    "claim": "string", "statement": "string", "quote": "string", "env": "string", "expert_level": "string",
+    "source": "string", "method": "string", "alpha": "float64", "quantity": "string", "value": "float64",
+    "ci_low": "float64", "ci_high": "float64", "threshold": "float64", "expected": "string", "n_seeds": "int64",
+    "n_diverged": "int64", "family": "int64", "p_value": "float64", "interval_method": "string",
+    "coverage": "float64", "notes": "string", "verdict": "string",
+}
+PAPER_COMPARISON_DTYPES = {
+    "env": "string", "paper_env": "string", "expert_level": "string", "source": "string", "method": "string",
+    "alpha": "float64", "metric": "string", "paper_value": "float64", "paper_row": "string",
+    "study_value": "float64", "ci_low": "float64", "ci_high": "float64", "n_seeds": "int64",
+    "paper_in_interval": "bool", "paper_steps": "int64", "study_steps": "int64", "budgets_differ": "bool",
 }
 PHASE_ORDER = {"collection": 0, "critic_only": 1, "policy": 2}
 
@@ -288,6 +297,7 @@ def test_run_metrics_cover_every_run(smoke_study, smoke_config):
               r.seed) for r in runs.itertuples()}
     assert found == {(k.env, k.level, k.source, k.method, k.alpha, k.seed) for k in keys}
     assert (runs["max_drop"] <= 0).all() and (runs["dip_area"] >= 0).all()
+    assert runs["diverged_at"].isna().all()  # no smoke run diverges: every run has its outcome values
     assert (runs["recovered"] == runs["recovery_steps"].notna()).all()
     assert (runs["recovery_steps"].dropna() >= 0).all() and (runs["long_term_risk"] >= 0).all()
     warm = runs[runs["method"] != "td3"]
@@ -304,12 +314,16 @@ def test_comparisons_pair_every_method_with_ws_td3(smoke_study, smoke_config):
     found = {(r.env, r.expert_level, r.source, r.method, grid.NO_ALPHA if math.isnan(r.alpha) else f"{r.alpha:g}")
              for r in table.itertuples()}
     assert found == groups
-    assert (table.groupby(["env", "expert_level", "source", "method", "alpha"], dropna=False).size() == 4).all()
-    assert (table["reference"] == "ws_td3").all() and (table["n_pairs"] == len(smoke_config["seeds"])).all()
+    assert (table.groupby(["env", "expert_level", "source", "method", "alpha"], dropna=False).size() == 5).all()
+    assert (table["reference"] == "ws_td3").all()
+    assert all(r.n_pairs == len(set(grid.method_seeds(smoke_config, r.method)) & set(grid.method_seeds(
+        smoke_config, "ws_td3"))) for r in table.itertuples())
     assert table["prob_greater"].between(0, 1).all() and (table["ci_low"] <= table["ci_high"]).all()
 
 
 def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
+    from wsrl.claims import CLAIMS
+
     table = pd.read_parquet(smoke_study / grid.FINDINGS)
     assert _dtypes(table) == FINDINGS_DTYPES
     assert set(table["verdict"]) <= {"supported", "contradicted", "inconclusive"}
@@ -317,13 +331,37 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     claims = {panel: set(group["claim"]) for panel, group in table.groupby(["env", "expert_level", "source"])}
     assert set(claims) == panels
     for (env, _, _), found in claims.items():
-        expected = {"a", "c", "d", "f"} | ({"b", "e"} if not grid.is_scripted(smoke_config, env) else set())
+        expected = {"a", "c", "d", "f"} | ({"b1", "b2", "e"} if not grid.is_scripted(smoke_config, env) else set())
         if env in smoke_config["diagnostics"]["envs"]:
             expected.add("g")
         assert found == expected, (env, found)
+    assert (table["quote"] == table["claim"].map(lambda c: CLAIMS[c].quote)).all()
+    tested = table[table["claim"] != "d"]
+    assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
+    assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
+    assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
+    front = table[table["claim"] == "d"]
+    assert front["notes"].str.contains("left off the front: .*ws_td3_q .starts from the expert's critic.").all()
     text = (smoke_study / grid.FINDINGS_MD).read_text()
     assert "supported" in text and "contradicted" in text and "inconclusive" in text  # the rule is stated
+    assert all(claim.quote in text for claim in CLAIMS.values())
     assert text.count("\n| ") == len(table) + 1
+
+
+def test_paper_comparison_sets_table_one_beside_the_study(smoke_study, smoke_config):
+    table = pd.read_parquet(smoke_study / grid.PAPER_COMPARISON)
+    assert _dtypes(table) == PAPER_COMPARISON_DTYPES
+    summary = pd.read_parquet(smoke_study / grid.SUMMARY)
+    # the smoke study's levels (5, 30) are none of Table I's: only TD3 from scratch on HalfCheetah compares
+    assert set(table["method"]) == {"td3"} and len(table) == 9
+    td3 = summary[(summary["method"] == "td3") & (summary["env"] == "HalfCheetah-v5")].iloc[0]
+    for r in table.itertuples():
+        assert r.study_value == td3[r.metric] and r.ci_low == td3[f"{r.metric}_ci_low"]
+        assert r.paper_in_interval == (r.ci_low <= r.paper_value <= r.ci_high)
+    assert (table["paper_steps"] == 1_000_000).all() and table["budgets_differ"].all()
+    assert (table["study_steps"] == smoke_config["phases"]["total_steps"]).all()
+    text = (smoke_study / grid.PAPER_COMPARISON_MD).read_text()
+    assert text.count("†") == len(table) and "-576.9 (1 (and 4))" in text
 
 
 def test_perturbation_starts_where_every_other_method_starts(smoke_study, smoke_config):
@@ -352,7 +390,7 @@ def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, tmp_
         names = archive.namelist()
         html = archive.read(next(n for n in names if n.endswith("report.html"))).decode()
     expected = [*grid.figure_paths(smoke_config), *grid.diagnostic_figure_paths(smoke_config),
-                grid.TABLE_ONE.format(fmt="csv"), grid.FINDINGS_MD]
+                grid.TABLE_ONE.format(fmt="csv"), grid.FINDINGS_MD, grid.PAPER_COMPARISON_MD]
     found = Counter(Path(name).name for name in names)  # the report keeps each file under a hashed folder
     assert not Counter(Path(path).name for path in expected) - found
     for env in smoke_config["diagnostics"]["envs"]:

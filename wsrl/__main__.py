@@ -19,8 +19,10 @@ DEFAULT_CONFIG = os.environ.get("WSRL_CONFIG", "config/config.yaml")
 # stage -> (help, arguments ("name?" is optional), "module:function" called as function(config, *arguments))
 STAGES = {
     "check-config": ("validate the config and print the size of its grid", (), "wsrl.__main__:check_config"),
-    "train-expert": ("TD3 from scratch; snapshots at each expert level", ("env", "seed"),
-                     "wsrl.stages.train_expert:run"),
+    "train-expert": ("the expert of one level: TD3 from scratch until its evaluation return reaches it",
+                     ("env", "level"), "wsrl.stages.train_expert:expert"),
+    "td3-baseline": ("TD3 from scratch to the warm-start runs' length (the baseline)", ("env", "seed"),
+                     "wsrl.stages.train_expert:baseline"),
     "rollout": ("demonstrations from an expert", ("env", "level"), "wsrl.stages.rollout:run"),
     "bc": ("behaviour cloning on the demonstrations", ("env", "level"), "wsrl.stages.bc:run"),
     "pretrain": ("collection + critic-only phases of warm-start runs", ("env", "level", "source", "pretrain", "seed"),
@@ -30,6 +32,8 @@ STAGES = {
     "aggregate": ("all runs -> results/{curves,summary,run_metrics,comparisons}.parquet (--env: results/envs/<env>/)",
                   ("env?",), "wsrl.stages.aggregate:run"),
     "findings": ("the paper's claims, computed -> results/findings.{md,parquet}", (), "wsrl.stages.findings:run"),
+    "paper-comparison": ("the paper's Table I beside the study's -> results/paper_comparison.{md,parquet}", (),
+                         "wsrl.stages.paper_comparison:run"),
     "plot": ("figures and Table I", (), "wsrl.stages.plot:run"),
     "diagnose": ("extrapolation-error diagnostics of one run (Figs 4-7, 9)", ("env", "level", "source", "seed"),
                  "wsrl.stages.diagnose:run"),
@@ -44,8 +48,9 @@ def check_config(config: dict) -> None:
     from wsrl import grid
 
     runs = grid.warmstart_runs(config)
-    td3 = sum(len(grid.td3_seeds(config, env)) for env in config["envs"])
-    print(f"config OK: {len(runs)} warm-start runs, {td3} TD3-from-scratch runs")
+    baselines = sum(len(grid.baseline_seeds(config, env)) for env in config["envs"])
+    print(f"config OK: {len(runs)} warm-start runs, {len(grid.expert_levels(config))} experts, {baselines} "
+          f"TD3-from-scratch baseline runs")
 
 
 def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
@@ -60,7 +65,7 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
         raise ConfigError(f"--env {env}: not in config.envs ({', '.join(config['envs'])})")
     runs = [key for key in grid.warmstart_runs(config) if key.env == env]
     method = getattr(args, "method", None)
-    seeds = {"train-expert": grid.td3_seeds(config, env), "diagnose": config["diagnostics"]["seeds"],
+    seeds = {"td3-baseline": grid.baseline_seeds(config, env), "diagnose": config["diagnostics"]["seeds"],
              "pretrain": sorted({key.seed for key in runs if key.pretrain == getattr(args, "pretrain", None)}),
              "warmstart": grid.method_seeds(config, method) if method in config["methods"] else []}
     checks = (("level", grid.levels(config, env)), ("source", grid.env_sources(config, env)),
@@ -90,7 +95,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 # Stages whose runs save their state (wsrl.resume): SIGTERM makes them save and stop.
-RESUMABLE = ("train-expert", "pretrain", "warmstart")
+RESUMABLE = ("train-expert", "td3-baseline", "pretrain", "warmstart")
 PREEMPTED_EXIT = 3  # the job stopped on SIGTERM with its state saved: a retry continues it
 
 

@@ -35,18 +35,43 @@ def deep_merge(base: dict, override: dict) -> dict:
     return merged
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader, refusing a key given twice in one mapping (YAML lets the last one win silently)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise ConfigError(f"{self.name}: key {key!r} appears twice in one mapping (lines {seen[key] + 1} and "
+                                  f"{key_node.start_mark.line + 1}); YAML would keep the last silently: keep one")
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+def read_yaml(path: Path) -> dict:
+    """One config file, strictly: valid YAML, a mapping at the top, no key twice."""
+    try:
+        loader = _StrictLoader(path.read_text())
+        loader.name = str(path)
+        try:
+            data = loader.get_single_data() or {}
+        finally:
+            loader.dispose()
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {path} must hold a mapping at the top level")
+    return data
+
+
 def load_files(paths: list[str | Path]) -> dict:
     config: dict = {}
     for path in paths:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"config file not found: {path}")
-        try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise ConfigError(f"config file {path} is not valid YAML: {exc}") from exc
-        if not isinstance(data, dict):
-            raise ConfigError(f"config file {path} must hold a mapping at the top level")
+        data = read_yaml(path)
         config = deep_merge(config, data)
     return config
 
@@ -89,8 +114,24 @@ def _key(path) -> str:
     return out
 
 
+def _number_hint(value, expected) -> str:
+    """What to write instead of a value YAML read otherwise than meant (`expected`: the schema's type)."""
+    if isinstance(value, float) and value.is_integer():
+        return f"; {value!r} is a float: write {int(value)}"
+    if isinstance(value, str):
+        try:
+            number = float(value)
+        except ValueError:
+            return ""
+        written = f"{int(number)}" if expected == "integer" and number.is_integer() else f"{number:.1e}"
+        return f"; YAML reads {value!r} as a string (an exponent needs a dot and a sign in YAML 1.1): write {written}"
+    return ""
+
+
 def _describe(error: jsonschema.ValidationError) -> str:
     where = _key(error.absolute_path)
+    if error.validator == "type":
+        return f"{where}: {error.message}{_number_hint(error.instance, error.validator_value)}"
     if error.validator == "additionalProperties":
         allowed = sorted(error.schema.get("properties", {}))
         extra = sorted(set(error.instance) - set(allowed))
@@ -125,12 +166,20 @@ def _non_finite(value, path=()) -> list[str]:
     return []
 
 
+# JSON schema counts 32.0 as an integer; torch and paths do not (a batch of 32.0 fails at the first update,
+# seeds 0.0 make `seed0.0` paths): an integer is an int here.
+_VALIDATOR = jsonschema.validators.extend(
+    jsonschema.Draft7Validator,
+    type_checker=jsonschema.Draft7Validator.TYPE_CHECKER.redefine(
+        "integer", lambda checker, value: isinstance(value, int) and not isinstance(value, bool)))
+
+
 def validate(config: dict) -> dict:
     """Raise ConfigError naming the first bad key; return the config unchanged when valid."""
     non_finite = _non_finite(config)
     if non_finite:
         raise ConfigError("invalid config:\n  " + "\n  ".join(non_finite))
-    validator = jsonschema.Draft7Validator(schema())
+    validator = _VALIDATOR(schema())
     errors = sorted(validator.iter_errors(config),
                     key=lambda e: (len(e.absolute_path), list(map(str, e.absolute_path))))
     if errors:
@@ -151,10 +200,23 @@ def _check_semantics(config: dict) -> None:
             f"config.phases.total_steps ({phases['total_steps']}) must exceed collection_steps + "
             f"critic_only_steps ({pre_policy}): a run needs a policy phase"
         )
+    every = config["evaluation"]["every_steps"]
+    undivided = [f"config.phases.{name} ({phases[name]})" for name in ("collection_steps", "critic_only_steps",
+                                                                         "total_steps") if phases[name] % every]
+    if undivided:
+        problems.append(f"config.evaluation.every_steps ({every}) must divide {', '.join(undivided)}: every run is "
+                        f"evaluated at its phase boundaries and at its last step (a run of total_steps would end "
+                        f"between evaluations and no table could use it); choose a common divisor")
     if phases["collection_steps"] < td3["batch_size"]:
         problems.append(f"config.phases.collection_steps must be at least config.td3.batch_size ({td3['batch_size']})")
     if td3["random_steps"] < td3["batch_size"]:
         problems.append(f"config.td3.random_steps must be at least config.td3.batch_size ({td3['batch_size']})")
+    policy_evaluations = len(range(pre_policy + config["evaluation"]["every_steps"], phases["total_steps"] + 1,
+                                   config["evaluation"]["every_steps"]))
+    if config["metrics"]["final_evaluations"] > policy_evaluations:
+        problems.append(f"config.metrics.final_evaluations ({config['metrics']['final_evaluations']}) exceeds the "
+                        f"policy phase's {policy_evaluations} evaluations; final performance averages the last "
+                        f"evaluations of the policy phase")
     for env, env_cfg in config["envs"].items():
         where = f"config.envs.{env}"
         for i, name in enumerate(env_cfg.get("methods", [])):

@@ -6,10 +6,12 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, resume, statistics, td3,
-           demonstrations, bc, envs, methods, diagnostics, resources]
+required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, resume, statistics, metrics,
+           findings, td3, demonstrations, bc, envs, methods, diagnostics, resources]
 definitions:
   positive_int: {type: integer, minimum: 1}
+  # Steps of one run: at most 1e9 (1,000 times the paper's 1M-step runs; a larger count is a typo).
+  step_count: {type: integer, minimum: 1, maximum: 1000000000}
   non_negative_int: {type: integer, minimum: 0}
   probability: {type: number, minimum: 0, maximum: 1}
   positive_number: {type: number, exclusiveMinimum: 0}
@@ -40,9 +42,9 @@ properties:
     additionalProperties: false
     required: [collection_steps, critic_only_steps, total_steps]
     properties:
-      collection_steps: {$ref: "#/definitions/positive_int"}
-      critic_only_steps: {$ref: "#/definitions/non_negative_int"}
-      total_steps: {$ref: "#/definitions/positive_int"}
+      collection_steps: {$ref: "#/definitions/step_count"}
+      critic_only_steps: {type: integer, minimum: 0, maximum: 1000000000}
+      total_steps: {$ref: "#/definitions/step_count"}
   evaluation:
     type: object
     additionalProperties: false
@@ -83,19 +85,50 @@ properties:
         minimum: 1
       min_runtime_minutes: {$ref: "#/definitions/positive_int", description: "no job asks for less"}
   statistics:
-    description: intervals over seeds (scipy.stats.bootstrap) and the verdicts of results/findings.md
+    description: intervals over seeds (wsrl/statistics.py) and the verdicts of results/findings.md
     type: object
     additionalProperties: false
     required: [confidence, resamples, method, seed, min_seeds]
     properties:
       confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "level of every interval"}
-      resamples: {type: integer, minimum: 100, description: "bootstrap resamples per interval"}
-      method: {enum: [percentile, basic, BCa], description: "scipy.stats.bootstrap's interval method"}
+      resamples: {type: integer, minimum: 100, description: "bootstrap resamples per interval (and behind claim d's shares)"}
+      method:
+        enum: [student_t, percentile, basic, BCa]
+        description: "student_t: t interval with the jackknife se over seeds; else scipy.stats.bootstrap's method"
       seed: {$ref: "#/definitions/non_negative_int", description: "seed of every resampling"}
       min_seeds:
         description: a finding with fewer seeds is inconclusive whatever its interval
         type: integer
         minimum: 2
+  metrics:
+    description: definitions behind the tables (README "Metrics")
+    type: object
+    additionalProperties: false
+    required: [final_evaluations]
+    properties:
+      final_evaluations:
+        description: final performance is the mean of a run's last this many evaluations (of its policy phase)
+        $ref: "#/definitions/positive_int"
+  findings:
+    description: thresholds of the rules of results/findings.md (README "Statistics")
+    type: object
+    additionalProperties: false
+    required: [severe_drop, most_of_the_drop, not_reduced_margin]
+    properties:
+      severe_drop:
+        description: "claim a: a drop is severe when the mean curve falls by more than this fraction of |R_0|"
+        type: number
+        exclusiveMinimum: 0
+      most_of_the_drop:
+        description: "claim b: the expert's critic removes most of the drop when it removes more than this fraction"
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+      not_reduced_margin:
+        description: "claim e: the Q-net penalty does not reduce the drop significantly when it removes less than this fraction"
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
   td3:
     description: TD3 hyperparameters, shared by experts, the from-scratch baseline and every off-policy method
     type: object
@@ -116,7 +149,11 @@ properties:
       noise_clip: {type: number, minimum: 0}
       policy_delay: {$ref: "#/definitions/positive_int"}
       exploration_noise: {type: number, minimum: 0}
-      buffer_size: {$ref: "#/definitions/positive_int"}
+      buffer_size:
+        description: replay buffer rows; at most 1e8 (Humanoid's 1M rows take 2.9 GB, so 1e8 takes 290 GB)
+        type: integer
+        minimum: 1
+        maximum: 100000000
       random_steps:
         description: uniform-random steps before updates start, for TD3 from scratch (experts and baseline)
         $ref: "#/definitions/non_negative_int"
@@ -161,7 +198,7 @@ properties:
                   items: {type: number}
                   minItems: 1
                   uniqueItems: true
-                max_steps: {$ref: "#/definitions/positive_int", description: budget to reach every level; the run fails past it}
+                max_steps: {$ref: "#/definitions/step_count", description: budget to reach every level; the run fails past it}
             - type: object
               description: hand-written scripted expert (Fetch tasks)
               additionalProperties: false

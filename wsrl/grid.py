@@ -9,7 +9,7 @@ where each file lives. All paths are relative to the working directory.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 from wsrl import methods, tables
 
@@ -24,8 +24,10 @@ def _files(directory: str, *names: str) -> tuple[str, ...]:
     return tuple(f"{directory}/{name}" for name in names)
 
 
-TD3_DIR = "data/td3/{env}/seed{seed}"
-TD3_CURVE, TD3_SNAPSHOTS = _files(TD3_DIR, "curve.parquet", "snapshots")
+EXPERT_DIR = "data/experts/{env}/{level}"  # one TD3-from-scratch run of the expert seed, stopped at its level
+EXPERT_SNAPSHOT, EXPERT_BUFFER, EXPERT_CURVE = _files(EXPERT_DIR, "expert.pt", "expert.buffer.pt", "curve.parquet")
+TD3_DIR = "data/td3/{env}/seed{seed}"  # the TD3-from-scratch baseline, to phases.total_steps
+TD3_CURVE = TD3_DIR + "/curve.parquet"
 DEMOS_DIR = "data/demos/{env}/{level}"
 DEMOS = DEMOS_DIR + "/demos.npz"
 BC_DIR = "data/bc/{env}/{level}"
@@ -42,6 +44,8 @@ RESULTS_DIR = "results"
 AGGREGATES = ("curves", "summary", "run_metrics", "comparisons")  # what `aggregate` writes, as .parquet
 CURVES, SUMMARY, RUN_METRICS, COMPARISONS = _files(RESULTS_DIR, *(f"{name}.parquet" for name in AGGREGATES))
 FINDINGS_MD, FINDINGS, FINDINGS_CONFIG = _files(RESULTS_DIR, "findings.md", "findings.parquet", "findings.config.yaml")
+PAPER_COMPARISON_MD, PAPER_COMPARISON, PAPER_COMPARISON_CONFIG = _files(
+    RESULTS_DIR, "paper_comparison.md", "paper_comparison.parquet", "paper_comparison.config.yaml")
 FIGURES_DIR, TABLES_DIR, DIAGNOSTICS_DIR = _files(RESULTS_DIR, "figures", "tables", "diagnostics")
 ENV_RESULTS_DIR = "results/envs/{env}"
 ENV_CURVES, ENV_SUMMARY, ENV_RUN_METRICS, ENV_COMPARISONS = _files(
@@ -63,12 +67,12 @@ def recorded_config(directory: str) -> str:
     return f"{directory}/config.yaml"
 
 
-def snapshot_path(env: str, seed: int, level: str) -> str:
-    return f"{TD3_SNAPSHOTS.format(env=env, seed=seed)}/{level}.pt"
+def snapshot_path(env: str, level: str) -> str:
+    return EXPERT_SNAPSHOT.format(env=env, level=level)
 
 
-def snapshot_buffer_path(env: str, seed: int, level: str) -> str:
-    return f"{TD3_SNAPSHOTS.format(env=env, seed=seed)}/{level}.buffer.pt"
+def snapshot_buffer_path(env: str, level: str) -> str:
+    return EXPERT_BUFFER.format(env=env, level=level)
 
 
 # --- number tags ---------------------------------------------------------------------------------------
@@ -162,28 +166,21 @@ def runs_baseline(config: dict, env: str) -> bool:
     return baseline_method() in env_methods(config, env) and not is_scripted(config, env)
 
 
-def td3_seeds(config: dict, env: str) -> list[int]:
-    """Seeds of the TD3-from-scratch runs of an env: the baseline's seeds and the expert's seed."""
-    if is_scripted(config, env):
-        return []
-    seeds = set(method_seeds(config, baseline_method())) if runs_baseline(config, env) else set()
-    if any(not methods.get(m).from_scratch for m in env_methods(config, env)):
-        seeds.add(expert_seed(config, env))
-    return sorted(seeds)
+def level_value(config: dict, env: str, tag: str) -> float:
+    """The configured target return whose path tag is `tag` (a KeyError when there is none)."""
+    values = {format_number(level): level for level in config["envs"][env]["expert"]["levels"]}
+    return values[tag]
 
 
-class TD3Plan(NamedTuple):
-    levels: list[float]  # expert levels this run snapshots (the expert seed's run only)
-    baseline_steps: int  # steps the from-scratch baseline needs (0 when the env does not run it)
-    budget: int  # steps at most
+def expert_levels(config: dict) -> list[tuple[str, str]]:
+    """(env, level tag) of every TD3 expert the study trains: one job each."""
+    return [(env, level) for env in config["envs"] if not is_scripted(config, env) for level in levels(config, env)
+            if any(not methods.get(m).from_scratch for m in env_methods(config, env))]
 
 
-def td3_plan(config: dict, env: str, seed: int) -> TD3Plan:
-    """What the TD3-from-scratch run of (env, seed) does: snapshot levels, then run the baseline's length."""
-    expert = config["envs"][env]["expert"]
-    levels = list(expert["levels"]) if expert["kind"] == "td3" and seed == expert["seed"] else []
-    baseline_steps = config["phases"]["total_steps"] if runs_baseline(config, env) else 0
-    return TD3Plan(levels, baseline_steps, max(expert["max_steps"] if levels else 0, baseline_steps))
+def baseline_seeds(config: dict, env: str) -> list[int]:
+    """Seeds of the TD3-from-scratch baseline on `env` (none when the env does not run it)."""
+    return method_seeds(config, baseline_method()) if runs_baseline(config, env) else []
 
 
 # --- runs ------------------------------------------------------------------------------------------------
@@ -396,5 +393,6 @@ def run_checkpoint_paths(config: dict) -> list[str]:
 
 def all_targets(config: dict) -> list[str]:
     """What `snakemake` builds by default: every table, figure and finding of the study."""
-    return [*aggregate_paths(), FINDINGS_MD, FINDINGS, *figure_paths(config), *table_paths(),
-            *diagnostic_figure_paths(config), *diagnostics_result_paths(), *run_checkpoint_paths(config)]
+    diagnostics = diagnostics_result_paths() if diagnosed_runs(config) else []  # `diagnostics: {envs: []}`
+    return [*aggregate_paths(), FINDINGS_MD, FINDINGS, PAPER_COMPARISON_MD, PAPER_COMPARISON, *figure_paths(config),
+            *table_paths(), *diagnostic_figure_paths(config), *diagnostics, *run_checkpoint_paths(config)]

@@ -184,7 +184,13 @@ def _lookup(obj: dict, dotted: str):
     return obj
 
 
-def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: str = "checkpoint") -> dict:
+class Checkpoint(dict):
+    """A loaded checkpoint's content, with the checksum it was written with: its identity as an input."""
+
+    checksum: str = ""
+
+
+def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: str = "checkpoint") -> Checkpoint:
     """Load a checkpoint dict, verify its checksum and its `required` entries ("a.b" is a nested key).
 
     Every failure names the file.
@@ -214,7 +220,9 @@ def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: st
             missing.append(key)
     if missing:
         raise CheckpointError(f"{what} {path} lacks {missing}; it was written by another stage or version")
-    return obj
+    checkpoint = Checkpoint(obj)
+    checkpoint.checksum = stored
+    return checkpoint
 
 
 # --- tables and text ---------------------------------------------------------------------------------------

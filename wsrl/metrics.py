@@ -4,15 +4,17 @@ Definitions (README "Metrics"):
   m_t              mean over seeds of the evaluation return at evaluation t (steps every seed has)
   max drop         -(m_0 - min_t m_t), so 0 is best and more negative is worse
   max performance  max_t m_t
+  final perf.      mean of m_t over the last `final_evaluations` evaluations ("in the long run")
   Min / Max / Avg  min, max and mean of m_t
   VaR_q, CVaR_q    short-term risk (Chan et al. 2020): over the per-evaluation differences
                    d_t = R_{t+1} - R_t of each run from the last evaluation before its first
                    policy update on, pooled over seeds, VaR_q is the (1 - q) quantile of d
                    and CVaR_q the mean of the d at or below it
 Per run (run_metrics): the same on the run's own curve R_t, plus recovery steps, dip area
-and Chan et al.'s short- and long-term risk across time. Every group value comes with a
-bootstrap interval over its seeds (wsrl.statistics), and every method is compared with
-ws_td3 seed by seed (comparisons).
+and Chan et al.'s short- and long-term risk across time; a run that diverged has no outcome
+values (NaN): its curve stops early and is evidence of nothing but its divergence. Every group
+value comes with an interval over its seeds (wsrl.statistics), and every method is compared with
+ws_td3 seed by seed on the runs both completed (comparisons).
 """
 
 from __future__ import annotations
@@ -22,10 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from wsrl.statistics import Bootstrap, probability_greater
+from wsrl.statistics import Intervals, probability_greater
 from wsrl.tables import COMPARISONS, QUANTILES, RUN_METRICS, SUMMARY, SUMMARY_VALUES, typed_frame
 
 GROUP = ["env", "expert_level", "source", "method", "alpha"]
+VALUE = {name: i for i, name in enumerate(SUMMARY_VALUES)}  # a value's row in GroupCurves.values
 CHAN_ALPHA = 0.05  # the tail of Chan et al.'s risk across time
 
 
@@ -51,17 +54,15 @@ def tail_mean(values: np.ndarray, alpha: float, lower: bool) -> float:
 
 
 def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Mask of the points not dominated on (x, y), both maximised.
+    """Mask of the points not dominated on (x, y), both maximised; x and y are [..., points] (a batch of
+    point sets, e.g. resamples, along the leading axes).
 
     A point is dominated when another is at least as good on both and better on one.
     """
     x, y = np.asarray(x, float), np.asarray(y, float)
-    front = np.ones(len(x), dtype=bool)
-    for i in range(len(x)):
-        better_or_equal = (x >= x[i]) & (y >= y[i])
-        strictly = (x > x[i]) | (y > y[i])
-        front[i] = not np.any(better_or_equal & strictly)
-    return front
+    xi, yi, xj, yj = x[..., :, None], y[..., :, None], x[..., None, :], y[..., None, :]  # i: the point, j: another
+    dominates = (xj >= xi) & (yj >= yi) & ((xj > xi) | (yj > yi))
+    return ~dominates.any(axis=-1)
 
 
 def evaluation_steps(config: dict) -> list[int]:
@@ -76,11 +77,23 @@ def risk_window_start(steps: np.ndarray, policy_start: int) -> int:
 
 
 # --- one run ----------------------------------------------------------------------------------------------
-def run_metrics(run: pd.DataFrame, policy_start: int) -> dict:
-    """The metrics of one run's own curve (README "Metrics"); `policy_start` is its first policy step."""
+# Values of run_metrics a diverged run does not have (NaN): it ended before the protocol did.
+OUTCOMES = ("min_return", "max_return", "avg_return", "max_drop", "max_performance", "final_performance",
+            "recovery_steps", "dip_area", "short_term_risk", "long_term_risk",
+            *(f"{kind}_{q:g}" for kind in ("var", "cvar") for q in QUANTILES))
+
+
+def run_metrics(run: pd.DataFrame, policy_start: int, final_evaluations: int) -> dict:
+    """The metrics of one run's own curve (README "Metrics"); `policy_start` is its first policy step.
+
+    A run that diverged (diverged_at set) keeps its identity, R_0 and evaluation count; its outcome
+    values are NaN and `recovered` is NA, so no table counts it as a drop of 0 or a recovery."""
     run = run.sort_values("step")
     steps, returns = run["step"].to_numpy(), run["return_mean"].to_numpy(dtype=np.float64)
     r0 = returns[0]
+    if run["diverged_at"].notna().any():
+        return {"policy_start": policy_start, "n_evaluations": len(steps), "initial_return": r0,
+                "recovered": pd.NA, **dict.fromkeys(OUTCOMES, float("nan"))}
     policy = steps > policy_start
     below = policy & (returns < r0)
     if not below.any():
@@ -101,6 +114,7 @@ def run_metrics(run: pd.DataFrame, policy_start: int) -> dict:
         "avg_return": returns.mean(),
         "max_drop": returns.min() - r0,
         "max_performance": returns.max(),
+        "final_performance": returns[-final_evaluations:].mean(),
         "recovery_steps": recovery,
         "recovered": recovered,
         "dip_area": float(np.maximum(0.0, r0 - returns[policy]).mean()) if policy.any() else float("nan"),
@@ -125,24 +139,31 @@ def returns_matrix(group: pd.DataFrame) -> pd.DataFrame:
 
 @dataclass(frozen=True)
 class GroupCurves:
-    """A group's runs on the steps every seed has: R[seed, t], and the risk window's first index."""
+    """A group's runs on the steps every seed has: R[seed, t], the risk window's first index, and
+    how many last evaluations make the final performance."""
 
     steps: np.ndarray
     returns: np.ndarray  # [seeds, steps]
     window: int
+    final: int
 
     @classmethod
-    def of(cls, group: pd.DataFrame, policy_start: int) -> GroupCurves:
+    def of(cls, group: pd.DataFrame, policy_start: int, final_evaluations: int) -> GroupCurves:
         table = returns_matrix(group)
         steps = table.index.to_numpy()
-        return cls(steps, table.to_numpy(dtype=np.float64).T, risk_window_start(steps, policy_start))
+        return cls(steps, table.to_numpy(dtype=np.float64).T, risk_window_start(steps, policy_start),
+                   final_evaluations)
+
+    @property
+    def n(self) -> int:
+        return self.returns.shape[0]
 
     def values(self, index: np.ndarray) -> np.ndarray:
-        """SUMMARY_VALUES of the runs picked by `index` ([..., n] seeds): shape [values, ...]."""
+        """SUMMARY_VALUES of the runs picked by `index` ([..., n] seeds): shape [values, ...] (rows: VALUE)."""
         picked = self.returns[index]  # [..., n, T]
         m = picked.mean(axis=-2)
         initial, low, high = m[..., 0], m.min(axis=-1), m.max(axis=-1)
-        out = [initial, low, high, m.mean(axis=-1), low - initial, high]
+        out = [initial, low, high, m.mean(axis=-1), low - initial, high, m[..., -self.final:].mean(axis=-1)]
         pooled = np.diff(picked[..., self.window:], axis=-1).reshape(*index.shape[:-1], -1)
         var, cvar = [], []
         for q in QUANTILES:
@@ -162,16 +183,16 @@ def _key(keys) -> str:
 
 
 def summarise(curves: pd.DataFrame, scheduled_steps: list[int], policy_starts: dict[str, int],
-              bootstrap: Bootstrap) -> pd.DataFrame:
+              intervals: Intervals, final_evaluations: int) -> pd.DataFrame:
     """One row per group (GROUP): the metrics of its across-seed mean curve with their intervals, and
     what it lacks. `policy_starts` maps a method to its first policy step."""
     rows = []
     for keys, group in curves.groupby(GROUP, dropna=False, sort=True, observed=True):
         row = dict(zip(GROUP, keys))
-        runs = GroupCurves.of(group, policy_starts[row["method"]])
+        runs = GroupCurves.of(group, policy_starts[row["method"]], final_evaluations)
         if runs.steps.size == 0:
             raise ValueError(f"runs of {row} share no evaluation step")
-        point, low, high = bootstrap.interval(runs.returns.shape[0], runs.values, _key(keys))
+        point, low, high = intervals.interval(runs.n, runs.values, _key(keys))
         row.update(
             n_seeds=group["seed"].nunique(),
             n_diverged=int(group.groupby("seed")["diverged_at"].first().notna().sum()),
@@ -184,27 +205,62 @@ def summarise(curves: pd.DataFrame, scheduled_steps: list[int], policy_starts: d
     return typed_frame(rows, SUMMARY)
 
 
-def run_table(curves: pd.DataFrame, policy_starts: dict[str, int]) -> pd.DataFrame:
+def run_table(curves: pd.DataFrame, policy_starts: dict[str, int], final_evaluations: int) -> pd.DataFrame:
     """run_metrics of every run: one row per (GROUP, seed)."""
     rows = []
     for keys, run in curves.groupby([*GROUP, "seed"], dropna=False, sort=True, observed=True):
         identity = dict(zip([*GROUP, "seed"], keys))
         rows.append({**identity, "diverged_at": run["diverged_at"].iloc[0],
-                     **run_metrics(run, policy_starts[identity["method"]])})
+                     **run_metrics(run, policy_starts[identity["method"]], final_evaluations)})
     return typed_frame(rows, RUN_METRICS)
 
 
 # --- paired comparisons against the reference warm start ------------------------------------------------------
 # metric -> which way is better
-COMPARED = {"max_drop": "higher", "max_performance": "higher", "recovery_steps": "lower", "dip_area": "lower"}
+COMPARED = {"max_drop": "higher", "max_performance": "higher", "final_performance": "higher",
+            "recovery_steps": "lower", "dip_area": "lower"}
 
 
-def compare(runs: pd.DataFrame, reference: str, censored_recovery: float, bootstrap: Bootstrap) -> pd.DataFrame:
-    """Every group against `reference` of the same env, level and source, paired by seed.
+@dataclass(frozen=True)
+class Pairs:
+    """Two groups' runs paired by seed, on the seeds both ran to the end."""
+
+    seeds: list[int]
+    mine: pd.DataFrame  # run_metrics rows, indexed by seed, in `seeds` order
+    reference: pd.DataFrame
+    n_diverged: int  # runs of each group that diverged: their pairs are left out
+    n_diverged_reference: int
+
+    @classmethod
+    def of(cls, mine: pd.DataFrame, reference: pd.DataFrame) -> Pairs:
+        complete_mine = mine[mine["diverged_at"].isna()].set_index("seed")
+        complete_reference = reference[reference["diverged_at"].isna()].set_index("seed")
+        seeds = sorted(set(complete_mine.index) & set(complete_reference.index))
+        return cls(seeds, complete_mine.loc[seeds], complete_reference.loc[seeds],
+                   int(mine["diverged_at"].notna().sum()), int(reference["diverged_at"].notna().sum()))
+
+    @property
+    def n(self) -> int:
+        return len(self.seeds)
+
+    def differences(self, metrics) -> np.ndarray:
+        """Per-pair differences (mine - reference) of each metric: [metrics, pairs]."""
+        return np.stack([(self.mine[m] - self.reference[m]).to_numpy(dtype=np.float64) for m in metrics])
+
+    def mean_difference(self, metrics, intervals: Intervals, key: str):
+        """The mean paired difference of each metric, with its interval over the pairs (Estimates)."""
+        d = self.differences(metrics)
+        return intervals.estimate(self.n, lambda index: d[:, index].mean(axis=-1), key)
+
+
+def compare(runs: pd.DataFrame, reference: str, censored_recovery: float, intervals: Intervals) -> pd.DataFrame:
+    """Every group against `reference` of the same env, level and source, paired by seed on the runs both
+    completed; a pair with a diverged run is left out and counted (n_diverged, n_diverged_reference).
 
     A run that never recovers counts as `censored_recovery` steps (beyond the end of the run).
     """
-    runs = runs.assign(recovery_steps=runs["recovery_steps"].fillna(censored_recovery))
+    never_back = runs["recovered"].eq(False).fillna(False).to_numpy(dtype=bool)  # NA: diverged, left out below
+    runs = runs.assign(recovery_steps=np.where(never_back, censored_recovery, runs["recovery_steps"]))
     rows = []
     where = ["env", "expert_level", "source"]
     for keys, group in runs.groupby(GROUP, dropna=False, sort=True, observed=True):
@@ -215,22 +271,22 @@ def compare(runs: pd.DataFrame, reference: str, censored_recovery: float, bootst
                     & (runs["method"] == reference)]
         if base.empty:
             continue  # TD3 from scratch has no warm start to be compared with
-        x = group.set_index("seed")
-        y = base.set_index("seed")
-        seeds = sorted(set(x.index) & set(y.index))
-        x, y = x.loc[seeds], y.loc[seeds]
-        differences = np.stack([(x[m] - y[m]).to_numpy(dtype=np.float64) for m in COMPARED])  # [metrics, n]
-        point, low, high = bootstrap.interval(len(seeds), lambda index, d=differences: d[:, index].mean(axis=-1),
-                                              _key([*keys, "vs", reference]))
+        pairs = Pairs.of(group, base)
+        counts = {"reference": reference, "n_pairs": pairs.n, "n_diverged": pairs.n_diverged,
+                  "n_diverged_reference": pairs.n_diverged_reference}
+        if pairs.n == 0:  # every pair lost a run: a typed row with no values, never a silent gap
+            rows += [{**row, **counts, "metric": metric, "better": better, "n_censored": 0,
+                      **dict.fromkeys(("mean_difference", "ci_low", "ci_high", "prob_greater", "prob_improvement"),
+                                      float("nan"))} for metric, better in COMPARED.items()]
+            continue
+        x, y = pairs.mine, pairs.reference
+        estimate = pairs.mean_difference(COMPARED, intervals, _key([*keys, "vs", reference]))
         for i, (metric, better) in enumerate(COMPARED.items()):
             greater = probability_greater(x[metric], y[metric])
-            rows.append({**row, "reference": reference, "metric": metric, "better": better, "n_pairs": len(seeds),
+            rows.append({**row, **counts, "metric": metric, "better": better,
                          "n_censored": int((~x["recovered"] | ~y["recovered"]).sum()) if metric == "recovery_steps"
                          else 0,
-                         "n_diverged": int(x["diverged_at"].notna().sum()),
-                         "n_diverged_reference": int(y["diverged_at"].notna().sum()),
-                         "mean_difference": point[i], "ci_low": low[i], "ci_high": high[i],
-                         "prob_greater": greater,
+                         "mean_difference": estimate.point[i], "ci_low": estimate.low[i],
+                         "ci_high": estimate.high[i], "prob_greater": greater,
                          "prob_improvement": greater if better == "higher" else 1.0 - greater})
     return typed_frame(rows, COMPARISONS)
-

@@ -86,10 +86,10 @@ def job_seconds(config: dict, rule: str, wildcards: dict) -> float:
     """Estimated seconds of one job of `rule` on the measuring machine."""
     env = wildcards.get("env")
     phases = config["phases"]
-    if rule == "train_expert":
-        plan = grid.td3_plan(config, env, int(wildcards["seed"]))
+    if rule in ("train_expert", "td3_baseline"):  # an expert may need its whole budget to reach its level
+        steps = config["envs"][env]["expert"]["max_steps"] if rule == "train_expert" else phases["total_steps"]
         random = config["td3"]["random_steps"]
-        return run_seconds(config, env, "td3", random, 0, max(plan.budget - random, 0), random_collection=True)
+        return run_seconds(config, env, "td3", random, 0, max(steps - random, 0), random_collection=True)
     if rule == "pretrain":
         method = grid.resolve_pretrain(wildcards["pretrain"])[0]
         return run_seconds(config, env, method, phases["collection_steps"], phases["critic_only_steps"], 0)
@@ -127,7 +127,7 @@ def buffer_mb(config: dict, env: str) -> float:
 def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
     """Peak memory of one job: the process, the buffer (twice while it is saved or loaded), the envs."""
     env = wildcards.get("env")
-    if rule in ("train_expert", "pretrain", "warmstart", "diagnose") and env is not None:
+    if rule in ("train_expert", "td3_baseline", "pretrain", "warmstart", "diagnose") and env is not None:
         held = 2 * buffer_mb(config, env) + config["evaluation"]["episodes"] * ENV_MB
         if rule == "pretrain" and "buffer" in wildcards.get("pretrain", ""):
             held += buffer_mb(config, env)  # the expert's buffer, loaded
@@ -139,7 +139,8 @@ def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
     return math.ceil(config["resources"]["safety_factor"] * (PROCESS_MB + held))
 
 
-GPU_RULES = ("train_expert", "pretrain", "warmstart", "rollout", "bc")  # the jobs that run on config.device
+# the jobs that run on config.device
+GPU_RULES = ("train_expert", "td3_baseline", "pretrain", "warmstart", "rollout", "bc")
 
 
 def resource_names(config: dict, rule: str) -> tuple[str, ...]:

@@ -4,9 +4,17 @@ Clusters kill jobs (time limits, preemption, node failures). The training stages
 (train-expert, pretrain, warmstart, PPO) save everything their future depends on every
 `resume.every_steps` env steps, and at once on SIGTERM (which SLURM sends before it kills):
 agent, optimisers, every RNG stream, the training env's simulator state, the evaluation rows,
-the logged running sums, the step, and the replay buffer. A restarted job with the same
-settings continues from there, bit-identical to a run that was never interrupted; one with
-other settings refuses the state with a message. Success removes it.
+the logged running sums, the step, and the replay buffer. A restarted job continues from there,
+bit-identical to a run that was never interrupted, when the state is its own: the same run
+(stage, env, level, source, method, α, seed), the same settings, and the same inputs (the
+checksum of every file it started from: BC actor, pretraining checkpoint, expert snapshot).
+A state that differs in any of them is discarded with a log line saying why, and the run
+starts over: it is never continued. Success removes the state.
+
+The directory holds an owner lock (host, PID, process start time): a second live process on
+the same host refuses to take a state another live process holds. A lock of another host is
+taken over with a log line (its process cannot be checked from here; Snakemake never runs one
+job twice at once, and SLURM requeues a job only after it ended).
 
 The state lives in a `.resume/` directory next to the job's outputs, which Snakemake does not
 own (it deletes a failed job's outputs): `state.pt` (the latest state) and the replay buffer
@@ -17,14 +25,17 @@ snapshots, analysis checkpoints) are staged in `.resume/outputs/` and moved into
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
+import socket
 from pathlib import Path
 
-from wsrl.io import CheckpointError, load_torch, save_torch
+from wsrl.io import CheckpointError, load_torch, save_torch, writing
 
 RESUME_DIR = ".resume"
+LOCK = "owner.json"
 _stop = {"requested": False}
 
 
@@ -45,15 +56,47 @@ def stop_requested() -> bool:
     return _stop["requested"]
 
 
+def _process_start(pid: int) -> str | None:
+    """The start time of a live process (field 22 of /proc/<pid>/stat), None when it does not exist."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rsplit(")", 1)[1].split()[19]
+
+
+def _flat(settings, prefix="") -> dict:
+    if isinstance(settings, dict):
+        return {k: v for key, value in settings.items() for k, v in _flat(value, f"{prefix}{key}.").items()}
+    return {prefix.rstrip("."): settings}
+
+
+def differences(saved: dict, current: dict) -> list[str]:
+    """The keys whose values differ between two nested settings dicts, as 'key: saved -> current'."""
+    a, b = _flat(saved), _flat(current)
+    return [f"{key}: {a.get(key, '(absent)')!r} -> {b.get(key, '(absent)')!r}"
+            for key in sorted(set(a) | set(b)) if a.get(key) != b.get(key)]
+
+
 class Resume:
     """The resume state of one job, in `<directory>/.resume/`."""
 
-    def __init__(self, directory: str | Path, settings: dict, every_steps: int, label: str):
+    def __init__(self, directory: str | Path, settings: dict, every_steps: int, label: str, identity: dict,
+                 extendable: tuple[str, ...] = ()):
         self.directory = Path(directory) / RESUME_DIR
         self.settings, self.every_steps, self.label = settings, every_steps, label
+        self.identity = identity  # the run: stage, env, level, source, method, α, seed
+        # Settings that only say how far the run goes (a run's length where nothing before its end depends on
+        # it): a state saved under a smaller value continues under a larger one.
+        self.extendable = extendable
+        self.inputs: dict[str, str] = {}  # path -> checksum of every file the run starts from
         self.chunks = 0  # buffer chunks the saved state counts
         self._saved_mark = 0  # buffer rows the saved state holds
         self._next: int | None = None  # the step of the next save (every_steps after the first check)
+
+    def depends_on(self, path: str | Path, checksum: str) -> None:
+        """Record an input of the run (before `start`): a state started from other content is not continued."""
+        self.inputs[str(path)] = checksum
 
     @property
     def state_path(self) -> Path:
@@ -71,6 +114,67 @@ class Resume:
             self._next = step + self.every_steps
         return step >= self._next or stop_requested()
 
+    # --- the owner lock ----------------------------------------------------------------------------
+    def _acquire(self) -> None:
+        lock = self.directory / LOCK
+        me = {"host": socket.gethostname(), "pid": os.getpid(), "started": _process_start(os.getpid())}
+        if lock.exists():
+            try:
+                owner = json.loads(lock.read_text())
+            except (OSError, ValueError):
+                owner = None  # a lock cut short by a kill: nobody holds it
+            if owner and (owner.get("host"), owner.get("pid")) != (me["host"], me["pid"]):
+                if owner["host"] == me["host"]:
+                    if _process_start(owner["pid"]) == owner.get("started"):
+                        raise CheckpointError(
+                            f"{self.label}: the resume state in {self.directory} is held by a live process (PID "
+                            f"{owner['pid']} on this host): another run of this job is going on; wait for it to end "
+                            f"or stop it (kill {owner['pid']})")
+                else:
+                    print(f"[{self.label}] taking over the resume state in {self.directory} from host "
+                          f"{owner['host']} (PID {owner['pid']}), whose process cannot be checked from here",
+                          flush=True)
+        self.directory.mkdir(parents=True, exist_ok=True)
+        with writing(lock) as tmp:
+            tmp.write_text(json.dumps(me))
+
+    def _discard(self, why: str | None = None) -> None:
+        """Remove the saved state (keeping the lock), saying why when it was one to continue from."""
+        if why:
+            print(f"[{self.label}] discarding the resume state in {self.directory}: {why}; the run starts over",
+                  flush=True)
+        for entry in self.directory.iterdir():
+            if entry.name != LOCK:
+                shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+
+    def _broken(self, exc: CheckpointError) -> CheckpointError:
+        return CheckpointError(f"{exc}. The run cannot continue from it: delete the whole directory {self.directory} "
+                               f"(rm -r {self.directory}) and rerun the job, which then starts over")
+
+    def _mismatch(self, state: dict) -> str | None:
+        """Why a saved state is not this run's own, or None when it is."""
+        if "identity" not in state or "inputs" not in state:
+            return "it was saved by an older wsrl, without the run's identity and inputs"
+        if state["identity"] != self.identity:
+            return "it is another run's (" + "; ".join(differences(state["identity"], self.identity)) + ")"
+        if state["settings"] != self.settings:
+            saved, current = _flat(state["settings"]), _flat(self.settings)
+            changed = {key for key in set(saved) | set(current) if saved.get(key) != current.get(key)}
+            longer = all(key in self.extendable and isinstance(saved.get(key), int)
+                         and isinstance(current.get(key), int) and current[key] >= saved[key] for key in changed)
+            if not longer:
+                return "it was saved with other settings (" + "; ".join(differences(state["settings"],
+                                                                                    self.settings)) + ")"
+            print(f"[{self.label}] continuing the resume state in {self.directory} with "
+                  + ", ".join(f"{key} raised from {saved[key]} to {current[key]}" for key in sorted(changed)),
+                  flush=True)
+        if state["inputs"] != self.inputs:
+            changed = sorted(set(state["inputs"]) ^ set(self.inputs)
+                             | {p for p in set(state["inputs"]) & set(self.inputs)
+                                if state["inputs"][p] != self.inputs[p]})
+            return f"its inputs changed since it was saved ({', '.join(changed)})"
+        return None
+
     # --- saving ------------------------------------------------------------------------------------
     def save(self, state: dict, buffer=None) -> None:
         """Write the buffer rows added since the last save, then the state that counts them (atomically)."""
@@ -79,8 +183,8 @@ class Resume:
             save_torch({"first": first, "rows": rows}, self.chunk_path(self.chunks))
             self.chunks += 1
         self._saved_mark = mark
-        save_torch({"settings": self.settings, "chunks": self.chunks, "buffer_mark": mark, **state},
-                   self.state_path)
+        save_torch({"settings": self.settings, "identity": self.identity, "inputs": self.inputs,
+                    "chunks": self.chunks, "buffer_mark": mark, **state}, self.state_path)
         self._next = state["step"] + self.every_steps
         if stop_requested():
             raise Preempted(f"{self.label}: stopped by SIGTERM at step {state['step']}; its state is saved in "
@@ -90,23 +194,32 @@ class Resume:
     def start(self, buffer=None) -> dict | None:
         """The saved state (its buffer chunks written into `buffer`), or None to start from the beginning.
 
-        `buffer` must hold what the run starts with (empty, or the fork's or expert's rows).
+        `buffer` must hold what the run starts with (empty, or the fork's or expert's rows); the run's
+        inputs must be recorded (`depends_on`) before.
         """
         self._saved_mark = buffer.added if buffer is not None else 0
+        self._acquire()
         if not self.state_path.exists():
-            shutil.rmtree(self.directory, ignore_errors=True)  # a start that never saved a state
+            self._discard()  # a start that never saved a state
             return None
-        state = load_torch(self.state_path, required=("settings", "chunks", "buffer_mark", "step"),
-                           what="resume state")
-        if state["settings"] != self.settings:
-            raise CheckpointError(f"resume state {self.state_path} was saved with other settings than this job's; "
-                                  f"delete {self.directory} to start the run over")
+        try:
+            state = load_torch(self.state_path, required=("settings", "chunks", "buffer_mark", "step"),
+                               what="resume state")
+        except CheckpointError as exc:
+            raise self._broken(exc) from exc
+        why = self._mismatch(state)
+        if why is not None:
+            self._discard(why)
+            return None
         for n in range(state["chunks"]):
-            chunk = load_torch(self.chunk_path(n), required=("first", "rows"), what="resume buffer chunk")
+            try:
+                chunk = load_torch(self.chunk_path(n), required=("first", "rows"), what="resume buffer chunk")
+            except CheckpointError as exc:
+                raise self._broken(exc) from exc
             buffer.write_chunk(chunk["first"], chunk["rows"])
         if buffer is not None and buffer.added != state["buffer_mark"]:
-            raise CheckpointError(f"resume state {self.state_path}: its buffer chunks hold {buffer.added} rows, the "
-                                  f"state counts {state['buffer_mark']}; delete {self.directory} to start over")
+            raise self._broken(CheckpointError(f"resume state {self.state_path}: its buffer chunks hold {buffer.added} "
+                                               f"rows, the state counts {state['buffer_mark']}"))
         for stale in self.directory.glob("buffer-*.pt"):  # chunks of a save that did not finish
             if int(stale.stem.split("-")[1]) >= state["chunks"]:
                 stale.unlink()
@@ -130,5 +243,5 @@ class Resume:
                 shutil.copy2(source, target)
 
     def clear(self) -> None:
-        """The job succeeded: its resume state goes."""
+        """The job succeeded: its resume state goes (the owner lock with it)."""
         shutil.rmtree(self.directory, ignore_errors=True)

@@ -38,11 +38,19 @@ def _off_policy(config: dict) -> dict:
 
 
 @_canonical
-def train_expert(config: dict, env: str, seed: int) -> dict:
-    plan = grid.td3_plan(config, env, seed)
+def train_expert(config: dict, env: str, level: str) -> dict:
+    """The expert of one level: TD3 from scratch with the expert seed up to the first evaluation at or above
+    the level. `expert.max_steps` is a budget, not a setting: a run that reaches its level within it is the
+    same run whatever the budget, and one that does not has no output (raising the budget continues it)."""
     return {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
-            "levels": plan.levels, "baseline_steps": plan.baseline_steps,
-            "budget": plan.budget}
+            "seed": grid.expert_seed(config, env), "level": grid.level_value(config, env, level)}
+
+
+@_canonical
+def td3_baseline(config: dict, env: str) -> dict:
+    """TD3 from scratch to the warm-start runs' length (the seed is the job's own)."""
+    return {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
+            "total_steps": config["phases"]["total_steps"]}
 
 
 @_canonical
@@ -88,17 +96,45 @@ def diagnose(config: dict, env: str) -> dict:
             **{k: config["td3"][k] for k in ("hidden_sizes", "actor_lr", "batch_size")}}
 
 
+def _intervals(config: dict) -> dict:
+    """What an interval over seeds depends on (statistics.min_seeds is a rule of the findings and Fig 12)."""
+    return {k: v for k, v in config["statistics"].items() if k != "min_seeds"}
+
+
 @_canonical
 def aggregate(config: dict) -> dict:
     return {"phases": config["phases"], "evaluation_every": config["evaluation"]["every_steps"],
-            "random_steps": config["td3"]["random_steps"], "statistics": config["statistics"]}
+            "random_steps": config["td3"]["random_steps"], "statistics": _intervals(config),
+            "metrics": config["metrics"]}
 
 
 @_canonical
 def findings(config: dict) -> dict:
-    return {**aggregate(config), "diagnosed": [run.fields for run in grid.diagnosed_runs(config)]}
+    # The diagnosed runs as a set (sorted): claim g pairs their percentiles by seed, in no order.
+    diagnosed = sorted((run.fields for run in grid.diagnosed_runs(config)), key=lambda f: json.dumps(f, sort_keys=True))
+    return {**aggregate(config), "statistics": config["statistics"], "findings": config["findings"],
+            "diagnosed": diagnosed}
+
+
+@_canonical
+def paper_comparison(config: dict) -> dict:
+    return {"total_steps": config["phases"]["total_steps"], "confidence": config["statistics"]["confidence"],
+            "method": config["statistics"]["method"]}
 
 
 @_canonical
 def plot(config: dict) -> dict:
-    return {"statistics": config["statistics"]}  # the learning curves' bands
+    return {"statistics": config["statistics"]}  # the learning curves' bands; Fig 12's min_seeds
+
+
+@_canonical
+def diagnostic_figures(config: dict) -> dict:
+    """Figs 4, 5, 6 and 9 show the first configured diagnostics seed's episode, state and histograms."""
+    seeds = config["diagnostics"]["seeds"]
+    return {"shown_seed": seeds[0] if seeds else None}
+
+
+@_canonical
+def diagnostic_fig7(config: dict) -> dict:
+    """Fig 7 marks the first policy update."""
+    return {"policy_start": grid.policy_start(config, grid.REFERENCE_METHOD)}

@@ -1,11 +1,23 @@
-"""Uncertainty over seeds: bootstrap intervals (scipy.stats.bootstrap) and the verdict rule of the findings.
+"""Uncertainty over seeds: intervals, one-sided tests with Holm's correction, and the verdict rule.
 
-A value of the study is a function of the runs of a group (one per seed): its interval
-comes from resampling the seeds with replacement and recomputing the value exactly as its
-point estimate is computed (e.g. from the across-seed mean curve of the resample). Paired
-values (a method against ws_td3, seed by seed) resample the pairs. Resampling is seeded
-from config and from the group's own name, so an interval does not depend on what else is
-aggregated with it.
+A value of the study is a function of the runs of a group (one per seed). Its interval is
+computed by one of four methods (config `statistics.method`, README "Statistics"):
+
+  student_t  (default) point ± t_{n-1} · se, with se the jackknife (leave-one-seed-out)
+             standard error of the value, recomputed exactly as its point estimate is. For a
+             mean over seeds of per-seed values (a paired difference, m_0, a mean percentile)
+             the jackknife se is s/√n, so this is Student's t interval of those values; for the
+             mean curve's minimum or maximum (max drop, max performance) it is the t interval of
+             the per-seed contrasts at the mean curve's argmin / argmax whenever leaving one seed
+             out does not move that step. Measured to cover 93-97% at 5 seeds where the
+             bootstrap percentile interval covers ~84% (benchmarks/interval_coverage.py).
+  percentile, basic, BCa   scipy.stats.bootstrap over seeds (resampled with replacement).
+
+Verdicts are one-sided tests at level (1 - confidence) / 2 on the paper's side of a threshold,
+Holm-corrected within a family of tests of one claim (e.g. "some α of CCL-PQD"): for a single
+test with student_t or percentile this is "the interval lies wholly on the paper's side".
+Resampling is seeded from config and from the group's own name, so a value's interval does not
+depend on what else is aggregated with it.
 """
 
 from __future__ import annotations
@@ -19,39 +31,114 @@ import numpy as np
 import scipy.stats
 
 SUPPORTED, CONTRADICTED, INCONCLUSIVE = "supported", "contradicted", "inconclusive"
+STUDENT_T = "student_t"
+BOOTSTRAP_METHODS = ("percentile", "basic", "BCa")  # scipy.stats.bootstrap's
+METHODS = (STUDENT_T, *BOOTSTRAP_METHODS)
 
 
 @dataclass(frozen=True)
-class Bootstrap:
+class Estimates:
+    """k values of one group with their intervals, and what their one-sided tests need."""
+
+    point: np.ndarray  # [k]
+    low: np.ndarray
+    high: np.ndarray
+    n: int  # runs (seeds, or pairs) behind the values
+    method: str
+    se: np.ndarray  # student_t: jackknife standard errors [k] (NaN otherwise)
+    distribution: np.ndarray | None  # bootstrap: the resampled values [k, resamples] (None for student_t)
+    degenerate: np.ndarray  # [k] leave-one-out values or resamples that are not finite (e.g. 0/0), left out
+
+    def p_value(self, i: int, threshold: float, expected: str) -> float:
+        """One-sided p-value of value i lying on `expected`'s side ("<" or ">") of `threshold`.
+
+        student_t: Student's t test with the jackknife se and n - 1 degrees of freedom.
+        Bootstrap methods: the share of finite resamples not on that side (the percentile test).
+        """
+        if expected not in ("<", ">"):
+            raise ValueError(f"expected is '>' or '<', not {expected!r}")
+        point = self.point[i]
+        if self.n < 2 or not np.isfinite(point):
+            return float("nan")
+        sign = 1.0 if expected == ">" else -1.0  # test sign * (value - threshold) > 0
+        if self.method == STUDENT_T:
+            se = self.se[i]
+            if not np.isfinite(se):
+                return float("nan")
+            if se == 0.0:  # every leave-one-out value alike: the value is what it is
+                return 0.0 if sign * (point - threshold) > 0 else 1.0
+            df = max(self.n - 1 - int(self.degenerate[i]), 1)  # the leave-one-out values behind the se, less 1
+            return float(scipy.stats.t.sf(sign * (point - threshold) / se, df=df))
+        values = self.distribution[i]
+        values = values[np.isfinite(values)]
+        if values.size == 0:
+            return float("nan")
+        return float(np.mean(sign * (values - threshold) <= 0))
+
+
+@dataclass(frozen=True)
+class Intervals:
     confidence: float  # e.g. 0.95
-    resamples: int
-    method: str  # scipy.stats.bootstrap's: "BCa", "percentile" or "basic"
+    method: str  # one of METHODS
+    resamples: int  # bootstrap methods only
     seed: int
 
     @classmethod
-    def from_config(cls, config: dict) -> Bootstrap:
+    def from_config(cls, config: dict) -> Intervals:
         s = config["statistics"]
-        return cls(s["confidence"], s["resamples"], s["method"], s["seed"])
+        return cls(s["confidence"], s["method"], s["resamples"], s["seed"])
+
+    @property
+    def test_level(self) -> float:
+        """The one-sided level of a verdict's test: the interval's two tails, one side each."""
+        return (1.0 - self.confidence) / 2.0
 
     def rng(self, key: str) -> np.random.Generator:
         return np.random.default_rng([self.seed, zlib.crc32(key.encode())])
 
     def interval(self, n: int, statistic: Callable[[np.ndarray], np.ndarray], key: str
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(point, low, high) of the values `statistic` computes from the seeds picked by an index array.
+        """(point, low, high) of the values `statistic` computes (see `estimate`)."""
+        e = self.estimate(n, statistic, key)
+        return e.point, e.low, e.high
 
-        `statistic(index)` takes integer indices into the group's n runs, shape [..., n], and
-        returns its k values, shape [k, ...]. With fewer than 2 runs the interval is NaN.
+    def estimate(self, n: int, statistic: Callable[[np.ndarray], np.ndarray], key: str) -> Estimates:
+        """The values `statistic` computes from the runs picked by an index array, with intervals.
+
+        `statistic(index)` takes integer indices into the group's n runs, shape [..., m], and
+        returns its k values, shape [k, ...]. With fewer than 2 runs there is no interval (NaN).
         """
-        point = np.asarray(statistic(np.arange(n)), dtype=np.float64)
+        point = np.asarray(statistic(np.arange(n)), dtype=np.float64).reshape(-1)
+        k = point.size
+        nan = np.full(k, np.nan)
         if n < 2:
-            return point, np.full(point.shape, np.nan), np.full(point.shape, np.nan)
+            return Estimates(point, nan, nan.copy(), n, self.method, nan.copy(), None, np.zeros(k, dtype=np.int64))
+        if self.method == STUDENT_T:
+            return self._student_t(n, statistic, point)
+        return self._bootstrap(n, statistic, point, key)
 
+    def _student_t(self, n: int, statistic, point: np.ndarray) -> Estimates:
+        leave_one_out = np.array([np.delete(np.arange(n), i) for i in range(n)])  # [n, n-1]
+        values = np.asarray(statistic(leave_one_out), dtype=np.float64).reshape(point.size, n)
+        finite = np.isfinite(values)
+        degenerate = (~finite).sum(axis=1)
+        # An undefined leave-one-out value (a ratio's 0/0) is left out (and counted): the jackknife runs on
+        # the m defined ones, with m - 1 degrees of freedom; fewer than 2 give no interval.
+        m = finite.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(finite, values, 0.0).sum(axis=1) / m
+            squares = np.where(finite, (values - mean[:, None]) ** 2, 0.0).sum(axis=1)
+            se = np.where(m >= 2, np.sqrt((m - 1) / m * squares), np.nan)
+        half = scipy.stats.t.ppf(0.5 + self.confidence / 2.0, df=np.maximum(m - 1, 1)) * se
+        return Estimates(point, point - half, point + half, n, self.method, se, None, degenerate)
+
+    def _bootstrap(self, n: int, statistic, point: np.ndarray, key: str) -> Estimates:
         def resampled(index, axis=-1):
             return statistic(np.moveaxis(np.asarray(index), axis, -1).astype(np.int64))
 
         with warnings.catch_warnings():
-            # A value every resample gives alike (a pre-policy return, say) is degenerate for BCa.
+            # A value every resample gives alike (a pre-policy return, say) is degenerate for BCa;
+            # a resample whose ratio is 0/0 is handled below.
             warnings.simplefilter("ignore", scipy.stats.DegenerateDataWarning)
             warnings.simplefilter("ignore", RuntimeWarning)
             result = scipy.stats.bootstrap((np.arange(n),), resampled, n_resamples=self.resamples,
@@ -59,34 +146,70 @@ class Bootstrap:
                                            rng=self.rng(key), vectorized=True)
         low = np.atleast_1d(np.asarray(result.confidence_interval.low, dtype=np.float64)).copy()
         high = np.atleast_1d(np.asarray(result.confidence_interval.high, dtype=np.float64)).copy()
-        distribution = np.asarray(result.bootstrap_distribution).reshape(len(point.reshape(-1)), -1)
+        distribution = np.asarray(result.bootstrap_distribution, dtype=np.float64).reshape(point.size, -1)
+        finite = np.isfinite(distribution)
+        degenerate = (~finite).sum(axis=1)
+        tails = [(1.0 - self.confidence) / 2.0, (1.0 + self.confidence) / 2.0]
+        for i in np.flatnonzero((degenerate > 0) & finite.any(axis=1)):
+            # Some resamples are undefined (a ratio's 0/0): the interval comes from the others
+            # (their count is reported), never NaN for the whole value.
+            q_low, q_high = np.quantile(distribution[i][finite[i]], tails)
+            if self.method == "basic":
+                q_low, q_high = 2 * point[i] - q_high, 2 * point[i] - q_low
+            elif self.method == "BCa":  # BCa's acceleration needs every jackknife value: no interval
+                q_low = q_high = np.nan
+            low[i], high[i] = q_low, q_high
         constant = np.all(distribution == distribution[:, :1], axis=1)
-        low[constant], high[constant] = point.reshape(-1)[constant], point.reshape(-1)[constant]
-        return point.reshape(-1), low, high
+        low[constant], high[constant] = point[constant], point[constant]
+        return Estimates(point, low, high, n, self.method, np.full(point.size, np.nan), distribution, degenerate)
 
 
-def verdict(low: float, high: float, expected: str, n: int, min_seeds: int, threshold: float = 0.0) -> str:
-    """The rule of every finding: `expected` is the paper's direction, ">" or "<" than `threshold`.
+def holm(p_values) -> np.ndarray:
+    """Holm's step-down adjusted p-values: rejecting those ≤ a level keeps the family-wise error
+    rate at that level under any dependence. NaN (no test) counts as 1."""
+    p = np.nan_to_num(np.asarray(p_values, dtype=np.float64), nan=1.0)
+    m = len(p)
+    order = np.argsort(p, kind="stable")
+    adjusted = np.minimum(1.0, np.maximum.accumulate((m - np.arange(m)) * p[order]))
+    out = np.empty(m)
+    out[order] = adjusted
+    return out
 
-    supported     the interval lies wholly on the paper's side of the threshold;
-    contradicted  it lies wholly on the other side;
-    inconclusive  otherwise, or with fewer than `min_seeds` seeds, or no interval.
-    """
-    if n < min_seeds or not (np.isfinite(low) and np.isfinite(high)):
+
+def decide(p_support: float, p_contradict: float, level: float, n: int, min_seeds: int) -> str:
+    """supported when the test on the paper's side rejects at `level`, contradicted when the test on
+    the other side does, inconclusive otherwise, with fewer than `min_seeds` runs, or no test."""
+    if n < min_seeds:
         return INCONCLUSIVE
-    above, below = low > threshold, high < threshold
-    if expected == ">":
-        return SUPPORTED if above else CONTRADICTED if below else INCONCLUSIVE
-    if expected == "<":
-        return SUPPORTED if below else CONTRADICTED if above else INCONCLUSIVE
-    raise ValueError(f"expected is '>' or '<', not {expected!r}")
+    if np.isfinite(p_support) and p_support <= level:
+        return SUPPORTED
+    if np.isfinite(p_contradict) and p_contradict <= level:
+        return CONTRADICTED
+    return INCONCLUSIVE
 
 
-def share_verdict(share: float, confidence: float, n: int, min_seeds: int) -> str:
-    """For a share of resamples in which a claim holds: supported at >= confidence, contradicted at <= 1 - it."""
-    if n < min_seeds or not np.isfinite(share):
-        return INCONCLUSIVE
-    return SUPPORTED if share >= confidence else CONTRADICTED if share <= 1 - confidence else INCONCLUSIVE
+def opposite(expected: str) -> str:
+    return {"<": ">", ">": "<"}[expected]
+
+
+def verdicts(tests: list[tuple[Estimates, int, float, str]], level: float, min_seeds: int) -> list[str]:
+    """The verdicts of a family of tests (value index, threshold, paper's direction), Holm-corrected
+    on each side. A family of one is a plain one-sided test."""
+    support = holm([e.p_value(i, threshold, expected) for e, i, threshold, expected in tests])
+    contradict = holm([e.p_value(i, threshold, opposite(expected)) for e, i, threshold, expected in tests])
+    return [decide(s, c, level, e.n, min_seeds) for (e, *_), s, c in zip(tests, support, contradict)]
+
+
+def mean_interval(values, confidence: float) -> tuple[float, float]:
+    """Student's t interval of the mean of `values` (NaN with fewer than 2): what student_t gives a mean."""
+    v = np.asarray(values, dtype=np.float64)
+    if v.size < 2:
+        return float("nan"), float("nan")
+    se = scipy.stats.sem(v)
+    if se == 0.0:  # every seed alike (a pre-policy evaluation of the same actor)
+        return float(v.mean()), float(v.mean())
+    low, high = scipy.stats.t.interval(confidence, v.size - 1, loc=v.mean(), scale=se)
+    return float(low), float(high)
 
 
 def probability_greater(x: np.ndarray, y: np.ndarray) -> float:

@@ -43,6 +43,7 @@ SUMMARY_VALUES = (
     "avg_return",
     "max_drop",  # -(m_0 - min_t m_t), <= 0, 0 is best
     "max_performance",  # max_t m_t
+    "final_performance",  # mean of m_t over the last metrics.final_evaluations evaluations
     *(f"var_{q:g}" for q in QUANTILES),  # over the differences from the last pre-policy evaluation on
     *(f"cvar_{q:g}" for q in QUANTILES),
 )
@@ -72,8 +73,9 @@ RUN_METRICS = {
     "avg_return": "float64",
     "max_drop": "float64",  # min_t R_t - R_0
     "max_performance": "float64",  # max_t R_t
+    "final_performance": "float64",  # mean of R_t over the last metrics.final_evaluations evaluations
     "recovery_steps": "float64",  # steps from policy_start until R_t >= R_0 again (0: never below; NaN: never back)
-    "recovered": "bool",
+    "recovered": "boolean",  # NA for a diverged run (its outcome values are NaN: it is no evidence)
     "dip_area": "float64",  # mean over policy-phase evaluations of max(0, R_0 - R_t)
     **{f"{kind}_{q:g}": "float64" for kind in ("var", "cvar") for q in QUANTILES},
     "short_term_risk": "float64",  # Chan et al.: CVaR 5% of the lower tail of dR/dsteps (return per env step)
@@ -84,12 +86,12 @@ RUN_METRICS = {
 COMPARISONS = {
     "env": "string", "expert_level": "string", "source": "string", "method": "string", "alpha": "float64",
     "reference": "string",  # the method compared with (ws_td3)
-    "metric": "string",  # max_drop, max_performance, recovery_steps, dip_area (of run_metrics)
+    "metric": "string",  # max_drop, max_performance, final_performance, recovery_steps, dip_area (of run_metrics)
     "better": "string",  # higher | lower
-    "n_pairs": "int64",  # seeds both groups ran
+    "n_pairs": "int64",  # seeds both groups ran to the end (a pair with a diverged run is no evidence)
     "n_censored": "int64",  # pairs with a run that never recovered (counted as recovering just after the end)
-    "n_diverged": "int64",
-    "n_diverged_reference": "int64",
+    "n_diverged": "int64",  # runs of the method that diverged (their pairs are left out)
+    "n_diverged_reference": "int64",  # runs of the reference that diverged (their pairs are left out)
     "mean_difference": "float64",  # mean over pairs of (method - reference)
     "ci_low": "float64",
     "ci_high": "float64",
@@ -97,18 +99,41 @@ COMPARISONS = {
     "prob_improvement": "float64",  # the same in the better direction
 }
 
-# The paper's claims, computed (results/findings.md says each rule).
+# The paper's claims, computed (results/findings.md says each rule; wsrl/claims.py holds them).
 FINDINGS = {
-    "claim": "string",  # a ... g
+    "claim": "string",  # a, b1, b2, c, d, e, f, g
     "statement": "string",
+    "quote": "string",  # the paper's sentence the line tests, and where it stands
     "env": "string", "expert_level": "string", "source": "string",
     "method": "string", "alpha": "float64",
     "quantity": "string",  # what the verdict is about
     "value": "float64", "ci_low": "float64", "ci_high": "float64",
     "threshold": "float64",
-    "expected": "string",  # the paper's direction: ">" or "<" than the threshold, or "share"
-    "n_seeds": "int64",
+    "expected": "string",  # the paper's side: "<" or ">" the threshold, or "front" (claim d's test)
+    "n_seeds": "int64",  # complete runs (pairs) behind the value
+    "n_diverged": "int64",  # runs of its groups that diverged: no evidence, left out
+    "family": "int64",  # tests the claim makes at once (its α); Holm-corrected when it reads "for some α"
+    "p_value": "float64",  # one-sided, on the paper's side, adjusted within the family
+    "interval_method": "string",  # statistics.method of the interval
+    "coverage": "float64",  # coverage measured for that method and seed count (NaN: not measured)
+    "notes": "string",
     "verdict": "string",  # supported | contradicted | inconclusive
+}
+
+
+# The paper's Table I beside the study's values (results/paper_comparison.{md,parquet}).
+PAPER_COMPARISON = {
+    "env": "string", "paper_env": "string", "expert_level": "string", "source": "string", "method": "string",
+    "alpha": "float64",
+    "metric": "string",  # a summary value: min_return, max_return, avg_return, var_*, cvar_*
+    "paper_value": "float64",
+    "paper_row": "string",  # the row of the paper's Table I it comes from
+    "study_value": "float64", "ci_low": "float64", "ci_high": "float64",
+    "n_seeds": "int64",
+    "paper_in_interval": "bool",
+    "paper_steps": "int64",  # the paper's run length (1M)
+    "study_steps": "int64",  # the config's phases.total_steps
+    "budgets_differ": "bool",
 }
 
 

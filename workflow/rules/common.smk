@@ -37,25 +37,20 @@ def benchmark_file(pattern):
     return f"{grid.LOGS}/{pattern}.benchmark.tsv"
 
 
-def expert_snapshots(env):
-    """The snapshot directory of the env's expert run ([] for scripted experts)."""
-    if grid.is_scripted(STUDY, env):
-        return []
-    return grid.TD3_SNAPSHOTS.format(env=env, seed=grid.expert_seed(STUDY, env))
-
-
 def behavioural_actor(wildcards):
     if wildcards.source == "bc":
         return grid.BC_ACTOR.format(env=wildcards.env, level=wildcards.level)
-    return expert_snapshots(wildcards.env)
+    return grid.snapshot_path(wildcards.env, wildcards.level)
 
 
 def pretrain_inputs(wildcards):
     loads = grid.resolve_pretrain(wildcards.pretrain)[2]
     inputs = [behavioural_actor(wildcards)]
-    if methods.CRITIC in loads or methods.BUFFER in loads:
-        inputs.append(expert_snapshots(wildcards.env))
-    return inputs
+    if methods.CRITIC in loads:
+        inputs.append(grid.snapshot_path(wildcards.env, wildcards.level))
+    if methods.BUFFER in loads:
+        inputs.append(grid.snapshot_buffer_path(wildcards.env, wildcards.level))
+    return sorted(set(inputs))
 
 
 def run_key(wildcards):

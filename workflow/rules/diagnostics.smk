@@ -6,7 +6,7 @@ rule diagnose:
     """All diagnostic measurements of one (env, expert level, source, seed)."""
     input:
         pretrain=lambda w: grid.DiagnosedRun(w.env, w.level, w.source, int(w.seed)).pretrain_checkpoint,
-        expert=lambda w: expert_snapshots(w.env),
+        expert=lambda w: grid.snapshot_path(w.env, w.level),
         actor=behavioural_actor,
     output:
         expand(grid.DIAGNOSE_TABLE, table=grid.DIAGNOSTIC_TABLES, allow_missing=True),
@@ -47,6 +47,8 @@ rule diagnostic_figures:
     output:
         [reported(grid.DIAGNOSTIC_FIGURE.replace("{name}", name), name, "{env}", "expert {level}, {source}")
          for name in grid.LEVEL_FIGURES],
+    params:
+        settings=settings.diagnostic_figures(STUDY),
     log:
         log_file("diagnostic_figures/{env}/{level}/{source}"),
     resources:
@@ -62,6 +64,8 @@ rule diagnostic_fig7:
         fig7_inputs,
     output:
         reported(grid.FIG7, "fig7_action_gradient_norm", "{env}", "every level, {source}"),
+    params:
+        settings=settings.diagnostic_fig7(STUDY),
     log:
         log_file("diagnostic_figures/{env}/{source}/fig7"),
     resources:

@@ -2,28 +2,47 @@
 
 
 rule train_expert:
-    """TD3 from scratch on one env and seed; snapshots at each expert level (expert seed only)."""
+    """The expert of one level: TD3 from scratch (the expert seed) to the first evaluation at or above it."""
     output:
-        curve=grid.TD3_CURVE,
-        snapshots=directory(grid.TD3_SNAPSHOTS),
-        config=grid.recorded_config(grid.TD3_DIR),
+        snapshot=grid.EXPERT_SNAPSHOT,
+        buffer=grid.EXPERT_BUFFER,
+        curve=grid.EXPERT_CURVE,
+        config=grid.recorded_config(grid.EXPERT_DIR),
     params:
-        settings=lambda w: settings.train_expert(STUDY, w.env, int(w.seed)),
+        settings=lambda w: settings.train_expert(STUDY, w.env, w.level),
     threads: TRAIN_THREADS
     log:
-        log_file("train_expert/{env}/seed{seed}"),
+        log_file("train_expert/{env}/{level}"),
     benchmark:
-        benchmark_file("train_expert/{env}/seed{seed}")
+        benchmark_file("train_expert/{env}/{level}")
     resources:
         **job_resources("train_expert"),
     shell:
-        "python -m wsrl train-expert --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
+        "python -m wsrl train-expert --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
+
+
+rule td3_baseline:
+    """TD3 from scratch on one env and seed, to the warm-start runs' length: the baseline of Figs 3 and 11."""
+    output:
+        curve=grid.TD3_CURVE,
+        config=grid.recorded_config(grid.TD3_DIR),
+    params:
+        settings=lambda w: settings.td3_baseline(STUDY, w.env),
+    threads: TRAIN_THREADS
+    log:
+        log_file("td3_baseline/{env}/seed{seed}"),
+    benchmark:
+        benchmark_file("td3_baseline/{env}/seed{seed}")
+    resources:
+        **job_resources("td3_baseline"),
+    shell:
+        "python -m wsrl td3-baseline --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
 
 
 rule rollout:
     """Demonstrations: episodes of the expert at one level, with exploration noise."""
     input:
-        lambda w: expert_snapshots(w.env),
+        lambda w: [] if grid.is_scripted(STUDY, w.env) else grid.snapshot_path(w.env, w.level),
     output:
         demos=grid.DEMOS,
         config=grid.recorded_config(grid.DEMOS_DIR),

@@ -43,7 +43,7 @@ rule aggregate_env:
 rule findings:
     """The paper's claims, computed: results/findings.md and results/findings.parquet."""
     input:
-        grid.aggregate_paths(),
+        grid.CURVES,
         grid.DIAGNOSTICS_TABLE.format(table="q_percentiles") if grid.diagnosed_runs(STUDY) else [],
     output:
         md=reported(grid.FINDINGS_MD, "findings", "Findings"),
@@ -57,6 +57,24 @@ rule findings:
         **job_resources("findings"),
     shell:
         "python -m wsrl findings > {log} 2>&1"
+
+
+rule paper_comparison:
+    """The paper's Table I beside the study's values: results/paper_comparison.{md,parquet}."""
+    input:
+        grid.SUMMARY,
+    output:
+        md=reported(grid.PAPER_COMPARISON_MD, "paper_comparison", "Findings"),
+        table=grid.PAPER_COMPARISON,
+        config=grid.PAPER_COMPARISON_CONFIG,
+    params:
+        settings=settings.paper_comparison(STUDY),
+    log:
+        log_file("paper_comparison/all"),
+    resources:
+        **job_resources("paper_comparison"),
+    shell:
+        "python -m wsrl paper-comparison > {log} 2>&1"
 
 
 rule plot:

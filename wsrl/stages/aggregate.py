@@ -1,19 +1,23 @@
 """Stage `aggregate`: every run's curve -> results/{curves,summary,run_metrics,comparisons}.parquet.
 
-The TD3-from-scratch baseline comes from the expert-training runs of the configured
-seeds, cut at the warm-start runs' length so every method covers the same steps. Each
-curve is checked against its path before it is used (wsrl.metrics defines the values).
+The TD3-from-scratch baseline comes from its own runs (td3-baseline) of the configured
+seeds. Each curve is checked before it is used: its recorded settings against this config's
+settings of its run, its identity columns against its path, its length against the protocol's
+(wsrl.metrics defines the values).
 """
 
 from __future__ import annotations
 
+import json
+
 import pandas as pd
 
-from wsrl import grid
+from wsrl import grid, settings
 from wsrl.io import CheckpointError, load_parquet, save_parquet
 from wsrl.metrics import compare, evaluation_steps, run_table, summarise
-from wsrl.statistics import Bootstrap
-from wsrl.stages.common import StageError, record_config
+from wsrl.statistics import Intervals
+from wsrl.resume import differences
+from wsrl.stages.common import StageError, record_config, recorded_settings
 from wsrl.tables import CURVE, typed_frame
 
 
@@ -44,22 +48,38 @@ def check_curve(frame: pd.DataFrame, key: grid.RunKey, config: dict) -> pd.DataF
     return frame[frame["step"] <= total]
 
 
+def check_settings(key: grid.RunKey, config: dict) -> None:
+    """A run's curve must come from this config's settings of that run (a stage run by hand with other
+    settings replaces a curve without Snakemake knowing): its recorded settings are compared, key by key."""
+    path = grid.recorded_config(key.directory)
+    recorded = recorded_settings(path, "run config")
+    expected = settings.td3_baseline(config, key.env) if key.from_scratch else settings.warmstart(config, key)
+    differ = differences(json.loads(json.dumps(recorded, sort_keys=True)), expected)
+    if differ:
+        raise CheckpointError(f"run curve {key.curve} was made with other settings than this config's "
+                              f"({'; '.join(differ[:5])}{' ...' if len(differ) > 5 else ''}; recorded in {path}): "
+                              f"rebuild it through Snakemake")
+
+
 def run(config: dict, env: str | None = None) -> None:
     if env is not None and env not in config["envs"]:
         raise StageError(f"--env {env} is not in config.envs ({', '.join(config['envs'])})")
     keys = grid.study_runs(config, env)
     if len(set(keys)) != len(keys):
         raise StageError("the study lists a run twice; two configured values share a path")
+    for key in keys:
+        check_settings(key, config)
     frames = [check_curve(load_parquet(key.curve, what="run curve"), key, config) for key in keys]
     curves = pd.concat(frames, ignore_index=True)
-    bootstrap = Bootstrap.from_config(config)
+    intervals = Intervals.from_config(config)
+    final = config["metrics"]["final_evaluations"]
     policy_starts = {m: grid.policy_start(config, m) for m in curves["method"].unique()}
-    summary = summarise(curves, evaluation_steps(config), policy_starts, bootstrap)
-    runs = run_table(curves, policy_starts)
+    summary = summarise(curves, evaluation_steps(config), policy_starts, intervals, final)
+    runs = run_table(curves, policy_starts, final)
     phases = config["phases"]
     censored = phases["total_steps"] - grid.policy_start(config, grid.REFERENCE_METHOD) + config["evaluation"][
         "every_steps"]
-    comparisons = compare(runs, grid.REFERENCE_METHOD, censored, bootstrap)
+    comparisons = compare(runs, grid.REFERENCE_METHOD, censored, intervals)
     for table, path in zip((curves, summary, runs, comparisons), grid.aggregate_paths(env)):
         save_parquet(table, path)
     record_config(grid.RESULTS_DIR if env is None else grid.ENV_RESULTS_DIR.format(env=env), "aggregate",

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from wsrl import grid
+from wsrl import grid, settings
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, save_json, save_torch
 from wsrl.nets import Actor
@@ -83,4 +83,5 @@ def run(config: dict, env_id: str, level: str) -> None:
                "demonstration_return_mean": float(demos["episode_return"].mean()),
                "transitions": int(obs.shape[0])},
               grid.BC_REPORT.format(env=env_id, level=level))
-    record_config(grid.BC_DIR.format(env=env_id, level=level), "bc", {"env": env_id, "level": level}, config)
+    record_config(grid.BC_DIR.format(env=env_id, level=level), "bc", {"env": env_id, "level": level}, config,
+                  settings=settings.bc(config, env_id))

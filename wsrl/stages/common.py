@@ -6,6 +6,7 @@ import platform
 from pathlib import Path
 
 import torch
+import yaml
 
 from wsrl import grid, methods
 from wsrl.buffer import ReplayBuffer
@@ -61,17 +62,37 @@ def handle_divergence(config: dict, diverged: Diverged) -> int:
     return diverged.step
 
 
-def record_config(directory: str | Path, stage: str, arguments: dict, config: dict, name: str = "config.yaml") -> None:
-    """Write the exact resolved config a stage ran with next to its outputs (as `name`)."""
+def record_config(directory: str | Path, stage: str, arguments: dict, config: dict, name: str = "config.yaml",
+                  settings: dict | None = None, inputs: dict[str, str] | None = None) -> None:
+    """Write the exact resolved config a stage ran with next to its outputs (as `name`), with the job's
+    settings (wsrl.settings: what `aggregate` checks a run's curve against) and the checksums of its inputs."""
     save_yaml(
         {
             "stage": stage,
             "arguments": arguments,
             "versions": {"python": platform.python_version(), "torch": str(torch.__version__)},
+            "settings": settings,
+            "inputs": inputs or {},
             "config": config,
         },
         Path(directory) / name,
     )
+
+
+def recorded_settings(path: str | Path, what: str) -> dict:
+    """The settings a stage recorded next to its outputs (`record_config`), or a CheckpointError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{what} {path} not found: nothing says which settings made the outputs next to it; "
+                              f"rebuild them")
+    try:
+        recorded = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise CheckpointError(f"{what} {path} is unreadable ({exc}); rebuild the outputs next to it") from exc
+    if not isinstance(recorded, dict) or recorded.get("settings") is None:
+        raise CheckpointError(f"{what} {path} records no settings (written by an older wsrl); rebuild the outputs "
+                              f"next to it")
+    return recorded["settings"]
 
 
 def behavioural_actor_path(config: dict, env_id: str, level: str, source: str) -> tuple[str, str]:
@@ -80,12 +101,15 @@ def behavioural_actor_path(config: dict, env_id: str, level: str, source: str) -
         return grid.BC_ACTOR.format(env=env_id, level=level), "BC actor"
     if grid.is_scripted(config, env_id):
         raise CheckpointError(f"{env_id} has a scripted expert: source 'expert' has no actor to load")
-    return grid.snapshot_path(env_id, grid.expert_seed(config, env_id), level), "expert snapshot"
+    return grid.snapshot_path(env_id, level), "expert snapshot"
 
 
-def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str) -> dict:
-    """Actor weights from a BC or expert checkpoint, checked against this env and network size."""
+def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str, resume=None) -> dict:
+    """Actor weights from a BC or expert checkpoint, checked against this env and network size (and recorded
+    as an input of `resume`, when given)."""
     ckpt = load_torch(path, required=("actor", "obs_dim", "act_dim", "hidden_sizes"), what=what)
+    if resume is not None:
+        resume.depends_on(path, ckpt.checksum)
     expected = (spec.obs_dim, spec.act_dim, list(config["td3"]["hidden_sizes"]))
     found = (ckpt["obs_dim"], ckpt["act_dim"], list(ckpt["hidden_sizes"]))
     if found != expected:
@@ -101,7 +125,7 @@ def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str) -
     return ckpt["actor"]
 
 
-def load_behavioural_actor(config: dict, env_id: str, level: str, source: str, spec: EnvSpec) -> dict:
-    """The actor state a warm-start run starts from."""
+def load_behavioural_actor(config: dict, env_id: str, level: str, source: str, spec: EnvSpec, resume=None) -> dict:
+    """The actor state a warm-start run starts from (recorded as an input of `resume`, when given)."""
     path, what = behavioural_actor_path(config, env_id, level, source)
-    return load_actor_state(path, spec, config, what)
+    return load_actor_state(path, spec, config, what, resume)

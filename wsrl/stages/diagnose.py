@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from wsrl import grid
+from wsrl import grid, settings
 from wsrl.envs import training_seed
 from wsrl.io import load_parquet, load_torch, save_parquet
 from wsrl.nets import Actor, TwinCritic
@@ -104,7 +104,7 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
 
     pretrain = load_torch(diagnosed.pretrain_checkpoint, required=("run.agent.critic", "run.buffer.rows", "run.rows"),
                           what="pretraining checkpoint")["run"]
-    snapshot_path = grid.snapshot_path(env_id, grid.expert_seed(config, env_id), level)
+    snapshot_path = grid.snapshot_path(env_id, level)
     expert = load_torch(snapshot_path, required=("agent.critic",), what="expert snapshot")["agent"]
     critics = {}
     for name, state in (("Q_NL", pretrain["agent"]["critic"]), ("Q_beta", expert["critic"])):
@@ -174,7 +174,7 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
     for name, rows in tables.items():
         save_parquet(typed_frame([{**diagnosed.identity, **row} for row in rows], DIAGNOSTICS[name]),
                      diagnosed.table(name))
-    record_config(diagnosed.directory, "diagnose", diagnosed.fields, config)
+    record_config(diagnosed.directory, "diagnose", diagnosed.fields, config, settings=settings.diagnose(config, env_id))
     means = {c: np.mean([r["percentile"] for r in tables["q_percentiles"] if r["critic"] == c]) for c in CRITICS}
     print(f"diagnose {env_id} {level} {source} seed {seed}: mean percentile of Q(s, a_β) — "
           f"Q_NL {means['Q_NL']:.1f}, Q_β {means['Q_beta']:.1f}; π_β episode return {episode_return:.1f}, "
@@ -183,7 +183,7 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
 
 def collect(config: dict) -> None:
     """Concatenate every diagnosed run's tables into results/diagnostics/<table>.parquet."""
-    runs = grid.diagnosed_runs(config)
+    runs = sorted(grid.diagnosed_runs(config), key=lambda r: (r.env, r.level, r.source, r.seed))  # in no config order
     for name, schema in DIAGNOSTICS.items():
         frames = [load_parquet(run.table(name), what=f"diagnostics table {name}") for run in runs]
         save_parquet(typed_frame(pd.concat(frames, ignore_index=True), schema),

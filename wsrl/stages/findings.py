@@ -1,170 +1,106 @@
 """Stage `findings`: the paper's claims, computed -> results/findings.md and results/findings.parquet.
 
-One row per claim and per env x expert level x source of the config (per method or α where
-the claim has several): the study's number, its bootstrap interval over seeds, and a verdict
-by one stated rule (wsrl.statistics.verdict). The claims (paper section or figure):
-  a  WS-TD3 degrades: its max drop is below 0 (section 3, Fig 1)
-  b  the expert's critic (ws_td3_q), or critic and buffer (ws_td3_qbuf), removes most (> 50%)
-     of WS-TD3's drop (Fig 1)
-  c  CCL-PQD drops less than WS-TD3, paired by seed (Table I, Fig 11)
-  d  some α of CCL-PQD lies on the Pareto front, in most resamples of the seeds (Fig 12)
-  e  the BC penalty on the Q-net does not remove most (> 50%) of the drop (section 4.2)
-  f  warm-start PPO drops less than WS-TD3 and reaches a lower max performance (section 6)
-  g  the fresh critic Q_NL ranks the behavioural action lower among perturbed actions than
-     the expert's critic Q_β (Figs 5-6, mean percentile per seed)
+One line per claim and per env x expert level x source of the config (per method or α where
+the claim has several): the paper's sentence it tests, the study's number with its interval
+over seeds, the rule, the coverage measured for that interval at that seed count, and the
+verdict. The claims and their rules are in wsrl.claims; the runs come from results/curves.parquet
+(a diverged run is left out of every claim and counted), the percentiles of claim g from the
+diagnostics.
 """
 
 from __future__ import annotations
 
+import csv
 import math
+from functools import cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from wsrl import grid
+from wsrl.claims import CLAIMS, Finding, Group, Thresholds, panel_findings
 from wsrl.io import load_parquet, save_parquet, save_text
-from wsrl.metrics import GroupCurves, pareto_front
+from wsrl.metrics import GroupCurves
 from wsrl.stages.common import record_config
-from wsrl.statistics import Bootstrap, share_verdict, verdict
+from wsrl.statistics import Intervals
 from wsrl.tables import FINDINGS, typed_frame
 
-REFERENCE = grid.REFERENCE_METHOD
-MOST = 0.5  # "most of the drop": more than half of WS-TD3's max drop removed
-
-STATEMENTS = {
-    "a": "WS-TD3 degrades: max drop < 0",
-    "b": "the expert's critic (and buffer) removes most of WS-TD3's drop",
-    "c": "CCL-PQD drops less than WS-TD3 (paired by seed)",
-    "d": "CCL-PQD lies on the Pareto front",
-    "e": "the BC penalty on the Q-net does not remove most of the drop",
-    "f": "warm-start PPO drops less than WS-TD3 and reaches a lower max performance",
-    "g": "Q_NL ranks the behavioural action lower than Q_β does",
-}
-
-RULE = f"""A verdict compares the study's {{confidence:.0%}} bootstrap interval over seeds (scipy.stats.bootstrap,
-{{method}}, {{resamples}} resamples, seeded) with the claim's threshold, in the paper's direction:
-**supported** when the interval lies wholly on the paper's side, **contradicted** when it lies wholly on the
-other side, **inconclusive** otherwise or with fewer than {{min_seeds}} seeds. Claim d is a share of
-resamples (seeds resampled within each method x α): supported at >= {{confidence:.0%}}, contradicted at
-<= {{rest:.0%}}. "Most of the drop" is more than {MOST:.0%} of WS-TD3's max drop, the drop of a method
-being that of its across-seed mean curve; "paired by seed" means the mean over seeds of the per-run
-difference (results/comparisons.parquet)."""
+COVERAGE_FILE = "interval_coverage.csv"  # written by benchmarks/interval_coverage.py --write
 
 
-def _where(frame: pd.DataFrame, **match) -> pd.DataFrame:
-    mask = np.ones(len(frame), dtype=bool)
-    for key, value in match.items():
-        mask &= (frame[key] == value).to_numpy()
-    return frame[mask]
+@cache
+def measured_coverage() -> dict[tuple[str, str, int, str], float]:
+    """(method, variant, seeds, quantity) -> the coverage benchmarks/interval_coverage.py measured."""
+    text = resources.files("wsrl").joinpath(COVERAGE_FILE).read_text()
+    return {(r["method"], r["variant"], int(r["seeds"]), r["quantity"]): float(r["coverage"])
+            for r in csv.DictReader(text.splitlines())}
 
 
-def _row(claim, panel, quantity, value, low, high, threshold, expected, n, decided, method=REFERENCE,
-         alpha=math.nan) -> dict:
+def coverage_of(method: str, n: int, quantity: str | None) -> float:
+    if quantity is None:
+        return math.nan
+    return measured_coverage().get((method, "normal", n, quantity), math.nan)
+
+
+def panel_groups(curves: pd.DataFrame, config: dict) -> list[Group]:
+    """A panel's groups: each method x α's complete runs as GroupCurves, and how many diverged."""
+    final = config["metrics"]["final_evaluations"]
+    groups = []
+    for (method, alpha), rows in curves.groupby(["method", "alpha"], dropna=False, sort=True, observed=True):
+        diverged = rows.groupby("seed")["diverged_at"].first().notna()
+        complete = rows[rows["seed"].isin(diverged.index[~diverged])]
+        seeds = np.array(sorted(complete["seed"].unique()), dtype=np.int64)
+        policy_start = grid.policy_start(config, method)
+        curves_of = (GroupCurves.of(complete, policy_start, final) if len(seeds)
+                     else GroupCurves(np.array([0]), np.empty((0, 1)), 0, final))
+        groups.append(Group(method, float(alpha), seeds, curves_of, int(diverged.sum())))
+    return groups
+
+
+def _row(finding: Finding, panel, method_name: str) -> dict:
     env, level, source = panel
-    return {"claim": claim, "statement": STATEMENTS[claim], "env": env, "expert_level": level, "source": source,
-            "method": method, "alpha": alpha, "quantity": quantity, "value": value, "ci_low": low, "ci_high": high,
-            "threshold": threshold, "expected": expected, "n_seeds": n, "verdict": decided}
+    e = finding.estimate
+    claim = CLAIMS[finding.claim]
+    group = finding.group
+    notes = [finding.detail] if finding.detail else []
+    if finding.n_diverged:
+        notes.append(f"{finding.n_diverged} diverged run(s) left out")
+    if e is not None and e.degenerate[0]:
+        notes.append(f"{e.degenerate[0]} undefined resample(s) (0/0) left out of the interval")
+    n = e.n if e is not None else finding.extra.get("n", 0)
+    return {"claim": finding.claim, "statement": claim.statement, "quote": claim.quote, "env": env,
+            "expert_level": level, "source": source, "method": group.method if group else "diagnostics",
+            "alpha": group.alpha if group else math.nan, "quantity": finding.quantity,
+            "value": e.point[0] if e is not None else finding.value,
+            "ci_low": e.low[0] if e is not None else math.nan, "ci_high": e.high[0] if e is not None else math.nan,
+            "threshold": finding.threshold, "expected": finding.expected, "n_seeds": n,
+            "n_diverged": finding.n_diverged, "family": finding.family, "p_value": finding.p_value,
+            "interval_method": method_name if e is not None else "",
+            "coverage": coverage_of(method_name, n, finding.coverage_quantity) if e is not None else math.nan,
+            "notes": "; ".join(notes), "verdict": finding.verdict}
 
 
-def _paired_curves(curves: pd.DataFrame, a: dict, b: dict, policy_start: int):
-    """Two groups' runs on their common seeds and common steps (for a ratio of their mean-curve drops)."""
-    ga, gb = _where(curves, **a), _where(curves, **b)
-    seeds = sorted(set(ga["seed"]) & set(gb["seed"]))
-    ga, gb = ga[ga["seed"].isin(seeds)], gb[gb["seed"].isin(seeds)]
-    steps = sorted(set(ga["step"]) & set(gb["step"]))
-    ga, gb = ga[ga["step"].isin(steps)], gb[gb["step"].isin(steps)]
-    return GroupCurves.of(ga, policy_start), GroupCurves.of(gb, policy_start), len(seeds)
-
-
-def _drop_removed(curves, panel, method, alpha, bootstrap, policy_start, key):
-    """(fraction of WS-TD3's mean-curve drop the method removes, low, high, n), seeds resampled jointly."""
-    env, level, source = panel
-    match = {"env": env, "expert_level": level, "source": source}
-    alpha_match = {} if math.isnan(alpha) else {"alpha": alpha}
-    mine, reference, n = _paired_curves(curves, {**match, "method": method, **alpha_match},
-                                        {**match, "method": REFERENCE}, policy_start)
-    if n == 0:
-        return None
-
-    def removed(index):
-        drop_mine, drop_reference = mine.values(index)[4], reference.values(index)[4]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([1.0 - drop_mine / drop_reference])
-
-    point, low, high = bootstrap.interval(n, removed, key)
-    return point[0], low[0], high[0], n
-
-
-def _front_share(summary: pd.DataFrame, curves: pd.DataFrame, panel, bootstrap: Bootstrap, policy_start: int,
-                 key: str) -> tuple[float, int, bool]:
-    """Share of resamples in which some α of ccl_pqd is on the panel's Pareto front (complete groups only)."""
-    env, level, source = panel
-    points = _where(summary, env=env, expert_level=level, source=source)
-    points = points[(points["n_diverged"] == 0)].reset_index(drop=True)
-    groups = [GroupCurves.of(_where(curves, env=env, expert_level=level, source=source, method=r.method,
-                                    **({} if math.isnan(r.alpha) else {"alpha": r.alpha})), policy_start)
-              for r in points.itertuples()]
-    is_ccl = (points["method"] == "ccl_pqd").to_numpy()
-    observed = bool(pareto_front(points["max_drop"], points["max_performance"])[is_ccl].any())
-    rng = bootstrap.rng(key)
-    hits = 0
-    for _ in range(bootstrap.resamples):
-        xy = np.array([g.values(rng.integers(0, g.returns.shape[0], g.returns.shape[0]))[[4, 5]] for g in groups])
-        hits += bool(pareto_front(xy[:, 0], xy[:, 1])[is_ccl].any())
-    n = int(points.loc[is_ccl, "n_seeds"].min())
-    return hits / bootstrap.resamples, n, observed
-
-
-def findings(config: dict, summary: pd.DataFrame, comparisons: pd.DataFrame, curves: pd.DataFrame,
-             percentiles: pd.DataFrame | None) -> pd.DataFrame:
-    bootstrap, min_seeds = Bootstrap.from_config(config), config["statistics"]["min_seeds"]
-    policy_start = grid.policy_start(config, REFERENCE)
+def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | None) -> pd.DataFrame:
+    intervals = Intervals.from_config(config)
+    statistics = config["statistics"]
+    thresholds = Thresholds.from_config(config)
     rows = []
-    panels = summary.loc[summary["method"] == REFERENCE, ["env", "expert_level", "source"]].drop_duplicates()
+    panels = curves.loc[curves["method"] == grid.REFERENCE_METHOD, ["env", "expert_level", "source"]].drop_duplicates()
     for panel in panels.itertuples(index=False, name=None):
         env, level, source = panel
-        here = _where(summary, env=env, expert_level=level, source=source)
-        paired = _where(comparisons, env=env, expert_level=level, source=source)
-        ws = _where(here, method=REFERENCE).iloc[0]
-        rows.append(_row("a", panel, "max drop of the mean curve", ws.max_drop, ws.max_drop_ci_low,
-                         ws.max_drop_ci_high, 0.0, "<", ws.n_seeds,
-                         verdict(ws.max_drop_ci_low, ws.max_drop_ci_high, "<", ws.n_seeds, min_seeds)))
-        for claim, method_names, expected in (("b", ("ws_td3_q", "ws_td3_qbuf"), ">"), ("e", ("bc_q_penalty",), "<")):
-            for r in here[here["method"].isin(method_names)].itertuples():
-                result = _drop_removed(curves, panel, r.method, r.alpha, bootstrap, policy_start,
-                                       f"{claim}|{env}|{level}|{source}|{r.method}|{r.alpha}")
-                if result is None:
-                    continue
-                value, low, high, n = result
-                rows.append(_row(claim, panel, "fraction of WS-TD3's drop removed", value, low, high, MOST,
-                                 expected, n, verdict(low, high, expected, n, min_seeds, MOST), r.method, r.alpha))
-        for claim, method, metric, expected in (("c", "ccl_pqd", "max_drop", ">"), ("f", "ppo_ws", "max_drop", ">"),
-                                                ("f", "ppo_ws", "max_performance", "<")):
-            for r in _where(paired, method=method, metric=metric).itertuples():
-                rows.append(_row(claim, panel, f"paired difference of {metric.replace('_', ' ')} vs WS-TD3",
-                                 r.mean_difference, r.ci_low, r.ci_high, 0.0, expected, r.n_pairs,
-                                 verdict(r.ci_low, r.ci_high, expected, r.n_pairs, min_seeds), method, r.alpha))
-        if (here["method"] == "ccl_pqd").any():
-            share, n, observed = _front_share(here, curves, panel, bootstrap, policy_start,
-                                              f"d|{env}|{level}|{source}")
-            rows.append(_row("d", panel, f"share of resamples with CCL-PQD on the front (observed: "
-                             f"{'on' if observed else 'off'})", share, math.nan, math.nan,
-                             config["statistics"]["confidence"], "share", n,
-                             share_verdict(share, config["statistics"]["confidence"], n, min_seeds), "ccl_pqd"))
+        here = curves[(curves["env"] == env) & (curves["expert_level"] == level) & (curves["source"] == source)]
+        differences = None
         if percentiles is not None:
-            per_seed = _where(percentiles, env=env, expert_level=level, source=source)
+            per_seed = percentiles[(percentiles["env"] == env) & (percentiles["expert_level"] == level)
+                                   & (percentiles["source"] == source)]
             if not per_seed.empty:
                 table = per_seed.pivot_table(index="seed", columns="critic", values="percentile", aggfunc="mean")
                 differences = (table["Q_NL"] - table["Q_beta"]).to_numpy(dtype=np.float64)
-                point, low, high = bootstrap.interval(len(differences),
-                                                      lambda index, d=differences: np.stack([d[index].mean(axis=-1)]),
-                                                      f"g|{env}|{level}|{source}")
-                rows.append(_row("g", panel, "mean percentile of a_β, Q_NL minus Q_β (points)", point[0], low[0],
-                                 high[0], 0.0, "<", len(differences),
-                                 verdict(low[0], high[0], "<", len(differences), min_seeds), "diagnostics"))
-    if not rows:
-        return typed_frame(pd.DataFrame(columns=list(FINDINGS)), FINDINGS)
+        for finding in panel_findings(panel_groups(here, config), differences, thresholds, intervals,
+                                      statistics["min_seeds"], statistics["resamples"], f"{env}|{level}|{source}"):
+            rows.append(_row(finding, panel, statistics["method"]))
     table = typed_frame(rows, FINDINGS)
     return table.sort_values(["env", "expert_level", "source", "claim"], kind="stable").reset_index(drop=True)
 
@@ -175,32 +111,53 @@ def _number(value: float) -> str:
     return f"{value:.3g}" if abs(value) < 10 else f"{value:.0f}"
 
 
+def _rule(r) -> str:
+    if r.expected == "front":
+        return "p ≤ level, on the front in ≥ conf."
+    return f"{r.expected} {r.threshold:g}"
+
+
 def markdown(table: pd.DataFrame, config: dict) -> str:
     s = config["statistics"]
+    level = (1 - s["confidence"]) / 2
+    values = {**config["findings"], **config["metrics"], "min_seeds": s["min_seeds"],
+              "confidence": s["confidence"], "rest": 1 - s["confidence"]}
     lines = ["# The paper's claims, computed", "",
-             RULE.format(confidence=s["confidence"], method=s["method"], resamples=s["resamples"],
-                         min_seeds=s["min_seeds"], rest=1 - s["confidence"]), "",
-             "Measured coverage of these intervals is below nominal with few seeds (README \"Statistics\").", "",
-             "| claim | env | expert | source | method | α | quantity | value | interval | rule | seeds | verdict |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             f"Each line tests one sentence of the paper on this study's runs. The value comes with its "
+             f"{s['confidence']:.0%} interval over seeds ({s['method']}: README \"Statistics\"); a verdict is "
+             f"**supported** when a one-sided test on the paper's side of the rule's threshold rejects at level "
+             f"{level:.3g} (for a single test: the interval lies wholly on the paper's side), **contradicted** when "
+             f"the test on the other side does, **inconclusive** otherwise or with fewer than {s['min_seeds']} "
+             "seeds. `family` counts the tests a claim makes at once (its α): \"for some α\" is Holm-corrected "
+             "over them, and `p` is the adjusted p-value on the paper's side. `coverage` is the share of "
+             "simulated studies with a known answer in which an interval of this method and seed count covered "
+             "the truth (benchmarks/interval_coverage.py; \"–\": not measured). A run that diverged is no "
+             "evidence: it is left out and counted (`diverged`).", "", "## The claims", ""]
+    for claim_id, claim in CLAIMS.items():
+        lines.append(f"* **{claim_id}: {claim.statement}.** Paper: {claim.quote}. Rule: {claim.rule.format(**values)}.")
+    lines += ["", "## Findings", "",
+              "| claim | env | expert | source | method | α | quantity | value | interval | rule | seeds | diverged "
+              "| family | p | coverage | verdict | notes |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in table.itertuples():
-        interval = "" if r.expected == "share" else f"[{_number(r.ci_low)}, {_number(r.ci_high)}]"
-        rule = f"≥ {r.threshold:.0%} of resamples" if r.expected == "share" else f"{r.expected} {r.threshold:g}"
+        interval = "" if math.isnan(r.ci_low) and math.isnan(r.ci_high) else \
+            f"[{_number(r.ci_low)}, {_number(r.ci_high)}]"
         alpha = "" if math.isnan(r.alpha) else f"{r.alpha:g}"
-        lines.append(f"| {r.claim}: {r.statement} | {r.env} | {r.expert_level} | {r.source} | {r.method} | {alpha} | "
-                     f"{r.quantity} | {_number(r.value)} | {interval} | {rule} | {r.n_seeds} | **{r.verdict}** |")
+        coverage = "–" if math.isnan(r.coverage) else f"{r.coverage:.1%}"
+        p = "–" if math.isnan(r.p_value) else f"{r.p_value:.3g}"
+        lines.append(f"| {r.claim} | {r.env} | {r.expert_level} | {r.source} | {r.method} | {alpha} | {r.quantity} | "
+                     f"{_number(r.value)} | {interval} | {_rule(r)} | {r.n_seeds} | {r.n_diverged} | {r.family} | "
+                     f"{p} | {coverage} | **{r.verdict}** | {r.notes} |")
     if table.empty:
-        lines.append("| (no claim applies: the config runs no ws_td3) |" + " |" * 11)
+        lines.append("| (no claim applies: the config runs no ws_td3) |" + " |" * 16)
     return "\n".join(lines) + "\n"
 
 
 def run(config: dict) -> None:
-    summary = load_parquet(grid.SUMMARY, what="summary table")
-    comparisons = load_parquet(grid.COMPARISONS, what="comparisons table")
     curves = load_parquet(grid.CURVES, what="curves table")
     percentiles = (load_parquet(grid.DIAGNOSTICS_TABLE.format(table="q_percentiles"), what="diagnostics table")
                    if grid.diagnosed_runs(config) else None)
-    table = findings(config, summary, comparisons, curves, percentiles)
+    table = findings(config, curves, percentiles)
     save_parquet(table, grid.FINDINGS)
     save_text(markdown(table, config), grid.FINDINGS_MD)
     record_config(grid.RESULTS_DIR, "findings", {}, config, name=Path(grid.FINDINGS_CONFIG).name)

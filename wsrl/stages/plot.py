@@ -1,9 +1,10 @@
 """Stage `plot`: the paper's figures (PNG) and Table I (Markdown, LaTeX, CSV).
 
-Learning curves show the across-seed mean with its 95% bootstrap band (seaborn's, seeded from
-config) on the steps every seed of a group has: the curve Table I and Fig 12 summarise, so a
-figure's minimum is Table I's Min. A figure is built when the config has the methods it
-compares (`grid.FIGURES`); panels are one per env x expert level x behavioural source.
+Learning curves show the across-seed mean with its band (the configured interval of the mean:
+Student's t, or seaborn's bootstrap seeded from config) on the steps every seed of a group has:
+the curve Table I and Fig 12 summarise, so a figure's minimum is Table I's Min. A figure is
+built when the config has the methods it compares (`grid.FIGURES`); panels are one per env x
+expert level x behavioural source.
 Table I and Fig 12 show each value with its interval over seeds (summary.parquet).
 """
 
@@ -18,11 +19,13 @@ import numpy as np
 import pandas as pd
 import seaborn as sns
 
-from wsrl import grid
+from wsrl import grid, methods
+from wsrl.claims import off_the_front
 from wsrl.figures import STEPS, save_figure
 from wsrl.io import load_parquet, save_text, writing
 from wsrl.metrics import pareto_front
 from wsrl.stages.common import record_config
+from wsrl.statistics import STUDENT_T, mean_interval
 
 BASELINE = grid.baseline_method()
 
@@ -44,7 +47,7 @@ FIGURES = {
     "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)", _curves(["bc_policy_penalty", "ws_td3"])),
     "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", _curves(["ccl_pqd", "ws_td3", BASELINE])),
     "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)",
-                     lambda curves, summary, title, path, stats: pareto(summary, path)),
+                     lambda curves, summary, title, path, stats: pareto(summary, path, stats["min_seeds"])),
 }
 
 
@@ -74,6 +77,13 @@ def common_steps(curves: pd.DataFrame) -> pd.DataFrame:
     return curves[present == seeds]
 
 
+def band(stats: dict):
+    """seaborn's errorbar for the mean at each step: the configured interval method's."""
+    if stats["method"] == STUDENT_T:
+        return lambda values: mean_interval(values, stats["confidence"])
+    return ("ci", 100 * stats["confidence"])  # seaborn's percentile bootstrap
+
+
 def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path, stats: dict,
                     by_level: bool = False) -> None:
     data = _with_labels(common_steps(curves[curves["method"].isin(methods)]))
@@ -83,20 +93,24 @@ def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: s
     else:
         data = _panels(runs, td3)
     grid_ = sns.relplot(data=data, x="step", y="return_mean", hue=hue, col="panel", kind="line",
-                        estimator="mean", errorbar=("ci", 100 * stats["confidence"]), n_boot=stats["resamples"],
+                        estimator="mean", errorbar=band(stats), n_boot=stats["resamples"],
                         seed=stats["seed"], col_wrap=min(3, data["panel"].nunique()),
                         height=3.2, aspect=1.35, facet_kws={"sharey": False, "sharex": False})
     grid_.set_titles("{col_name}", size=8)
     grid_.set_axis_labels("environment steps", "evaluation return")
     for ax in grid_.axes.flat:
         ax.xaxis.set_major_formatter(STEPS)
-    grid_.figure.suptitle(f"{title} — mean over seeds, {stats['confidence']:.0%} bootstrap band", y=1.02, size=10)
+    grid_.figure.suptitle(f"{title} — mean over seeds, {stats['confidence']:.0%} {stats['method']} band", y=1.02,
+                          size=10)
     save_figure(grid_.figure, path)
 
 
-def pareto(summary: pd.DataFrame, path: Path) -> None:
-    """Fig 12. TD3 from scratch has no behavioural start to drop from: it is drawn as a line at
-    its max performance, for reference, and is not part of the front."""
+def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
+    """Fig 12, with claim d's front (wsrl.claims.off_the_front): the methods that start from π_β alone.
+    The expert-critic conditions (ws_td3_q, ws_td3_qbuf) are not drawn; TD3 from scratch, which has no
+    behavioural start to drop from, is a line at its max performance; a group with a diverged run is
+    crossed out and one with fewer than `min_seeds` runs drawn hollow, both off the front."""
+    summary = summary[[not methods.get(m).needs_expert_critic for m in summary["method"]]]
     runs, scratch = summary[summary["method"] != BASELINE], summary[summary["method"] == BASELINE]
     runs = runs.assign(panel=runs["env"] + " | expert " + runs["expert_level"] + " | " + runs["source"])
     panels = sorted(runs["panel"].unique())
@@ -109,10 +123,12 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     for ax, panel in zip(axes.flat, panels):
         points = runs[runs["panel"] == panel].reset_index(drop=True)
         # A group with a diverged run is summarised over the steps every seed has (a prefix of the
-        # run): it is drawn, crossed out, and kept off the front.
+        # run): it is drawn, crossed out, and kept off the front; so is a group with too few runs.
+        why = [off_the_front(r.method, r.n_seeds - r.n_diverged, r.n_diverged, min_seeds) for r in points.itertuples()]
         complete = (points["n_diverged"] == 0).to_numpy()
+        eligible = np.array([not reason for reason in why], dtype=bool)
         on_front = np.zeros(len(points), dtype=bool)
-        on_front[complete] = pareto_front(points.loc[complete, "max_drop"], points.loc[complete, "max_performance"])
+        on_front[eligible] = pareto_front(points.loc[eligible, "max_drop"], points.loc[eligible, "max_performance"])
         front = points[on_front].sort_values("max_drop")
         # The boundary of the region the front dominates: flat up to each point, then down.
         ax.step(front["max_drop"], front["max_performance"], where="pre", color="0.6", lw=1.2, zorder=1)
@@ -129,10 +145,13 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
                        label=method, zorder=2, edgecolor="black", linewidth=0.4, s=40)
         diverged = points[~complete]
         ax.scatter(diverged["max_drop"], diverged["max_performance"], marker="x", color="red", s=70, zorder=3)
-        for row, is_front in zip(points.itertuples(), on_front):
+        thin = points[complete & ~eligible]
+        ax.scatter(thin["max_drop"], thin["max_performance"], marker="o", facecolor="white", edgecolor="black",
+                   s=70, zorder=2.5)
+        for row, is_front, reason in zip(points.itertuples(), on_front, why):
             text = "" if math.isnan(row.alpha) else f"{row.alpha:g}"
-            if row.n_diverged:
-                text += f" (diverged {row.n_diverged}/{row.n_seeds})"
+            if reason:
+                text += f" ({reason})"
             ax.annotate(text, (row.max_drop, row.max_performance), fontsize=6, xytext=(3, 3),
                         textcoords="offset points", weight="bold" if is_front else "normal")
         ax.set_title(panel, size=8)
@@ -144,14 +163,17 @@ def pareto(summary: pd.DataFrame, path: Path) -> None:
     if (runs["n_diverged"] > 0).any():
         handles.append(matplotlib.lines.Line2D([], [], marker="x", ls="", color="red",
                                                label="some seed diverged (off the front)"))
+    if ((runs["n_seeds"] - runs["n_diverged"]) < min_seeds).any():
+        handles.append(matplotlib.lines.Line2D([], [], marker="o", ls="", markerfacecolor="white",
+                                               markeredgecolor="black", label=f"< {min_seeds} seeds (off the front)"))
     if not scratch.empty:
         handles.append(matplotlib.lines.Line2D([], [], color="black", ls=":", lw=1, label="td3 from scratch: max m"))
     handles += [matplotlib.lines.Line2D([], [], marker=markers[m], ls="", color=c, markeredgecolor="black",
                                         markeredgewidth=0.4, label=m) for m, c in palette.items()]
     labels = [h.get_label() for h in handles]
     fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
-    fig.suptitle("Max drop vs max performance per method × α (Fig 12); labels are α; bars: bootstrap intervals "
-                 "over seeds", y=1.08, size=10)
+    fig.suptitle("Max drop vs max performance per method × α, methods that start from π_β alone (Fig 12); "
+                 "labels are α; bars: intervals over seeds", y=1.08, size=10)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -163,7 +185,7 @@ TABLE_VALUES = {"min_return": "Min", "max_return": "Max", "avg_return": "Avg",
 TABLE_COUNTS = {"n_seeds": "Seeds", "n_diverged": "Diverged"}
 DIVERGED_NOTE = ("Diverged: runs of the row that diverged (a non-finite loss or parameter); such a row's values "
                  "are over the evaluation steps every seed has.")
-INTERVAL_NOTE = ("Each value: the across-seed estimate [its {confidence:.0%} bootstrap interval over seeds]; "
+INTERVAL_NOTE = ("Each value: the across-seed estimate [its {confidence:.0%} interval over seeds, {method}]; "
                  "VaR and CVaR over the per-evaluation differences from the last evaluation before the first "
                  "policy update on, pooled over seeds.")
 
@@ -201,17 +223,17 @@ def _cells(table: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     return header, rows
 
 
-def table_markdown(table: pd.DataFrame, confidence: float) -> str:
+def table_markdown(table: pd.DataFrame, confidence: float, method: str) -> str:
     header, rows = _cells(table)
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cells) + " |" for cells in rows]
-    lines += ["", INTERVAL_NOTE.format(confidence=confidence)]
+    lines += ["", INTERVAL_NOTE.format(confidence=confidence, method=method)]
     if (table["Diverged"] > 0).any():
         lines += ["", DIVERGED_NOTE]
     return "\n".join(lines) + "\n"
 
 
-def table_latex(table: pd.DataFrame, confidence: float) -> str:
+def table_latex(table: pd.DataFrame, confidence: float, method: str) -> str:
     def escape(text: str) -> str:
         return text.replace("_", r"\_").replace("%", r"\%").replace("α", r"$\alpha$")
 
@@ -219,7 +241,7 @@ def table_latex(table: pd.DataFrame, confidence: float) -> str:
     lines = [r"\begin{tabular}{" + "l" * 5 + "r" * (len(header) - 5) + "}", r"\toprule",
              " & ".join(escape(c) for c in header) + r" \\", r"\midrule"]
     lines += [" & ".join(escape(c) for c in cells) + r" \\" for cells in rows]
-    lines += [r"\bottomrule", r"\end{tabular}", "", escape(INTERVAL_NOTE.format(confidence=confidence))]
+    lines += [r"\bottomrule", r"\end{tabular}", "", escape(INTERVAL_NOTE.format(confidence=confidence, method=method))]
     if (table["Diverged"] > 0).any():
         lines.append(escape(DIVERGED_NOTE))
     return "\n".join(lines) + "\n"
@@ -236,8 +258,8 @@ def run(config: dict) -> None:
         draw(curves, summary, title, Path(path), stats)
         print(f"wrote {path}", flush=True)
     table = table_one(summary)
-    save_text(table_markdown(table, stats["confidence"]), grid.TABLE_ONE.format(fmt="md"))
-    save_text(table_latex(table, stats["confidence"]), grid.TABLE_ONE.format(fmt="tex"))
+    save_text(table_markdown(table, stats["confidence"], stats["method"]), grid.TABLE_ONE.format(fmt="md"))
+    save_text(table_latex(table, stats["confidence"], stats["method"]), grid.TABLE_ONE.format(fmt="tex"))
     with writing(grid.TABLE_ONE.format(fmt="csv")) as tmp:
         table.to_csv(tmp, index=False)
     record_config(grid.FIGURES_DIR, "plot", {"figures": grid.figure_names(config)}, config)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from wsrl import grid
+from wsrl import grid, settings
 from wsrl.io import writing
 from wsrl.nets import Actor
 from wsrl.scripted import scripted_expert
@@ -21,7 +21,7 @@ def expert_policy(config: dict, env_id: str, level: str, spec, device):
     """A function obs -> action for the env's expert at `level` (scripted or a TD3 snapshot)."""
     if grid.is_scripted(config, env_id):
         return scripted_expert(env_id), f"scripted:{env_id}"
-    path = grid.snapshot_path(env_id, grid.expert_seed(config, env_id), level)
+    path = grid.snapshot_path(env_id, level)
     hidden = config["td3"]["hidden_sizes"]
     actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(device)
     actor.load_state_dict(load_actor_state(path, spec, config, what="expert snapshot"))
@@ -72,4 +72,5 @@ def run(config: dict, env_id: str, level: str) -> None:
         with open(tmp, "wb") as handle:  # np.savez would append ".npz" to a bare temp name
             np.savez_compressed(handle, **arrays, expert=np.asarray(expert_name))
     print(f"{episodes} episodes, {len(arrays['reward'])} transitions, mean return {np.mean(returns):.1f}", flush=True)
-    record_config(grid.DEMOS_DIR.format(env=env_id, level=level), "rollout", {"env": env_id, "level": level}, config)
+    record_config(grid.DEMOS_DIR.format(env=env_id, level=level), "rollout", {"env": env_id, "level": level}, config,
+                  settings=settings.rollout(config, env_id))

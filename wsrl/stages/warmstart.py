@@ -20,46 +20,49 @@ from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
 from wsrl.loop import FORK_STREAM, START_STREAM, OffPolicyRun, Phases
 from wsrl.resume import Resume
-from wsrl.stages.common import (build_agent, handle_divergence, load_behavioural_actor, make_training_env,
-                                new_off_policy_run, record_config, setup_torch)
+from wsrl.stages.common import (behavioural_actor_path, build_agent, handle_divergence, load_behavioural_actor,
+                                make_training_env, new_off_policy_run, record_config, setup_torch)
 from wsrl.tables import curve_frame
 
 
 def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: str, seed: int) -> None:
     device = setup_torch(config)
     method, alpha_tag, loads = grid.resolve_pretrain(pretrain_id)
-    env, spec = make_training_env(config, env_id)
-    agent = build_agent(method, grid.parse_alpha(alpha_tag), spec, config, device, seed)
-    agent.load_actor(load_behavioural_actor(config, env_id, level, source, spec))
-    run = new_off_policy_run(config, env_id, seed, agent, env, Phases.warm_start(config["phases"]),
-                             label=f"pretrain {env_id} {level} {source} {pretrain_id} s{seed}")
-    expert_seed = grid.expert_seed(config, env_id)
-    if methods.CRITIC in loads:
-        path = grid.snapshot_path(env_id, expert_seed, level)
-        required = tuple(f"agent.{name}" for name in ("critic", "critic_target", "critic_opt"))
-        expert = load_torch(path, required=required, what="expert snapshot")["agent"]
-        try:
-            agent.load_critic(expert)
-        except (RuntimeError, ValueError) as exc:
-            raise CheckpointError(f"expert snapshot {path}: its critic does not fit this run's ({exc})") from exc
-    if methods.BUFFER in loads:
-        path = grid.snapshot_buffer_path(env_id, expert_seed, level)
-        expert_buffer = load_torch(path, required=("rows", "obs_dim", "act_dim"), what="expert buffer")
-        run.buffer.load_state_dict(expert_buffer, path)
-        print(f"loaded {run.buffer.size} expert transitions from {path}", flush=True)
-    run.reset_env(START_STREAM)
     identity = {"env": env_id, "level": level, "source": source, "pretrain": pretrain_id, "seed": seed}
     out = grid.PRETRAIN_CHECKPOINT.format(**identity)
     job_settings = settings.pretrain(config, env_id, pretrain_id)
-    resume = attach_resume(config, run, Path(out).parent, job_settings)
+    label = f"pretrain {env_id} {level} {source} {pretrain_id} s{seed}"
+    resume = Resume(Path(out).parent, job_settings, config["resume"]["every_steps"], label,
+                    {"stage": "pretrain", **identity})
+    env, spec = make_training_env(config, env_id)
+    agent = build_agent(method, grid.parse_alpha(alpha_tag), spec, config, device, seed)
+    agent.load_actor(load_behavioural_actor(config, env_id, level, source, spec, resume))
+    run = new_off_policy_run(config, env_id, seed, agent, env, Phases.warm_start(config["phases"]), label=label)
+    if methods.CRITIC in loads:
+        path = grid.snapshot_path(env_id, level)
+        required = tuple(f"agent.{name}" for name in ("critic", "critic_target", "critic_opt"))
+        expert = load_torch(path, required=required, what="expert snapshot")
+        resume.depends_on(path, expert.checksum)
+        try:
+            agent.load_critic(expert["agent"])
+        except (RuntimeError, ValueError) as exc:
+            raise CheckpointError(f"expert snapshot {path}: its critic does not fit this run's ({exc})") from exc
+    if methods.BUFFER in loads:
+        path = grid.snapshot_buffer_path(env_id, level)
+        expert_buffer = load_torch(path, required=("rows", "obs_dim", "act_dim"), what="expert buffer")
+        resume.depends_on(path, expert_buffer.checksum)
+        run.buffer.load_state_dict(expert_buffer, path)
+        print(f"loaded {run.buffer.size} expert transitions from {path}", flush=True)
+    run.reset_env(START_STREAM)
+    attach_resume(run, resume)
     diverged_at = None
     try:
         run.advance(run.phases.critic_only_end)
     except Diverged as diverged:  # every run forked from here is recorded as diverged at that step
         diverged_at = handle_divergence(config, diverged)
-    save_torch({"identity": identity, "settings": job_settings, "run": run.state_dict(), "diverged_at": diverged_at},
-               out)
-    record_config(Path(out).parent, "pretrain", identity, config)
+    save_torch({"identity": identity, "settings": job_settings, "inputs": resume.inputs, "run": run.state_dict(),
+                "diverged_at": diverged_at}, out)
+    record_config(Path(out).parent, "pretrain", identity, config, settings=job_settings, inputs=resume.inputs)
     resume.clear()
     run.evaluator.close()
 
@@ -68,20 +71,23 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
     device = setup_torch(config)
     key = grid.RunKey(env_id, level, source, method, alpha_tag, seed)
     steps = sorted(config["diagnostics"]["checkpoint_steps"])
-    resume = Resume(key.directory, settings.warmstart(config, key), config["resume"]["every_steps"],
-                    f"{method} α={alpha_tag} {env_id} {level} {source} s{seed}")
+    job_settings = settings.warmstart(config, key)
+    runner = methods.get(method).runner
+    # A TD3-loop run's updates do not depend on its length (PPO anneals its learning rate over it).
+    resume = Resume(key.directory, job_settings, config["resume"]["every_steps"],
+                    f"{method} α={alpha_tag} {env_id} {level} {source} s{seed}", {"stage": "warmstart", **key.fields},
+                    extendable=("total_steps",) if runner is None else ())
 
     def save_checkpoint(step: int, actor: dict, critic: dict) -> None:
         """Actor and critic at a configured step of the policy phase, for later analysis (staged until the end)."""
         save_torch({"identity": key.fields, "step": step, "actor": actor, "critic": critic},
                    resume.staged(Path(key.checkpoint(step)).name))
 
-    runner = methods.get(method).runner
     diverged_at = None
     try:
         if runner is not None:  # not a TD3 variant: the method runs every phase itself
             env, spec = make_training_env(config, env_id)
-            actor_state = load_behavioural_actor(config, env_id, level, source, spec)
+            actor_state = load_behavioural_actor(config, env_id, level, source, spec, resume)
             rows = runner(grid.method_options(config, method), hidden_sizes=list(config["td3"]["hidden_sizes"]),
                           phases=Phases.warm_start(config["phases"]), eval_every=config["evaluation"]["every_steps"],
                           env=env, spec=spec, evaluator=Evaluator.for_run(config, env_id, seed),
@@ -97,19 +103,16 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
                            resume.staged(Path(key.checkpoint(step)).name))
     resume.place({Path(key.checkpoint(step)).name: Path(key.checkpoint(step)) for step in steps})
     save_parquet(curve_frame(rows, key.identity, diverged_at), key.curve)
-    record_config(key.directory, "warmstart", key.fields, config)
+    record_config(key.directory, "warmstart", key.fields, config, settings=job_settings, inputs=resume.inputs)
     resume.clear()
 
 
-def attach_resume(config: dict, run: OffPolicyRun, directory: Path, job_settings: dict,
-                  resume: Resume | None = None) -> Resume:
-    """Continue `run` from its saved state, if any, and let it save on schedule and on SIGTERM."""
-    resume = resume or Resume(directory, job_settings, config["resume"]["every_steps"], run.label)
+def attach_resume(run: OffPolicyRun, resume: Resume) -> None:
+    """Continue `run` from its saved state, if it is the run's own, and let it save on schedule and on SIGTERM."""
     saved = resume.start(run.buffer)
     if saved is not None:
         run.restore(saved, str(resume.state_path))
     run.resume = resume
-    return resume
 
 
 def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint, resume: Resume
@@ -117,6 +120,7 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
     path = key.pretrain_checkpoint
     checkpoint = load_torch(path, required=("identity", "settings", "run", "diverged_at"),
                             what="pretraining checkpoint")
+    resume.depends_on(path, checkpoint.checksum)
     if checkpoint["settings"] != settings.pretrain(config, key.env, key.pretrain):
         raise CheckpointError(f"pretraining checkpoint {path} was made with another config "
                               f"(td3/phases/evaluation/env settings differ); rebuild it")
@@ -126,12 +130,16 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
     env, spec = make_training_env(config, key.env)
     agent = build_agent(key.method, grid.parse_alpha(key.alpha), spec, config, device, key.seed)
     # Methods may keep a frozen copy of the behavioural actor.
-    agent.load_actor(load_behavioural_actor(config, key.env, key.level, key.source, spec))
+    agent.load_actor(load_behavioural_actor(config, key.env, key.level, key.source, spec, resume))
+    actor_path = behavioural_actor_path(config, key.env, key.level, key.source)[0]
+    if checkpoint.get("inputs", {}).get(actor_path) != resume.inputs[actor_path]:
+        raise CheckpointError(f"pretraining checkpoint {path} was made from another behavioural actor than "
+                              f"{actor_path} holds now (or by an older wsrl); rebuild it")
     run = new_off_policy_run(config, key.env, key.seed, agent, env, Phases.warm_start(config["phases"]),
                              label=resume.label)
     run.load_state_dict(checkpoint["run"], source=path)
     run.reset_env(FORK_STREAM)
-    attach_resume(config, run, Path(key.directory), resume.settings, resume)
+    attach_resume(run, resume)
     for step in checkpoint_steps:
         staged = resume.staged(Path(key.checkpoint(step)).name).exists()
         if run.step < step or (run.step == step and not staged):  # a resumed run may have staged it already

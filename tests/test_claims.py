@@ -1,0 +1,219 @@
+"""The rules of results/findings.md: each on constructed cases (supported / contradicted / inconclusive),
+through the findings stage on hand-built curves, and as tests: with no effect, "supported" in at most 5%
+of 1,000 simulated studies of 5 seeds (benchmarks/verdict_rules.py)."""
+
+from __future__ import annotations
+
+import math
+import zlib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from benchmarks import verdict_rules
+from wsrl.claims import CLAIMS, Group, Thresholds, off_the_front, panel_findings
+from wsrl.metrics import GroupCurves
+from wsrl.statistics import CONTRADICTED, INCONCLUSIVE, SUPPORTED, Intervals
+
+INTERVALS = Intervals(0.95, "student_t", 999, 0)
+THRESHOLDS = Thresholds(severe_drop=0.25, most_of_the_drop=0.5, not_reduced_margin=0.25, final_evaluations=2)
+STEPS = np.arange(8) * 10  # policy from step 20: evaluations 0-2 are the behavioural start
+
+
+def group(method, alpha=math.nan, dip=0.0, final=100.0, noise=1.0, n=5, seed=0, n_diverged=0, start=100.0):
+    """n runs at `start`, dipping by `dip` at step 30, then back up to `final`, with N(0, noise²)."""
+    rng = np.random.default_rng([seed, zlib.crc32(method.encode()), int(1000 * (alpha if alpha == alpha else 0))])
+    shape = np.array([start, start, start, start - dip, start - dip / 2, final, final, final])
+    returns = shape + np.r_[0, 0, 0, np.ones(5)] * noise * rng.standard_normal((n, 8))
+    return Group(method, alpha, np.arange(n), GroupCurves(STEPS, returns, 2, THRESHOLDS.final_evaluations),
+                 n_diverged)
+
+
+def findings_of(groups, percentiles=None, claims=tuple(CLAIMS), min_seeds=3):
+    found = panel_findings(groups, percentiles, THRESHOLDS, INTERVALS, min_seeds, 300, "test", claims)
+    return {(f.claim, f.group.label if f.group else "g", f.quantity.split(" vs")[0]): f for f in found}
+
+
+def verdict(found, claim, label=None):
+    (f,) = [f for key, f in found.items() if key[0] == claim and (label is None or key[1] == label)]
+    return f.verdict
+
+
+# --- a: severe degradation -----------------------------------------------------------------------------------------
+def test_claim_a_needs_a_drop_deeper_than_the_severe_threshold():
+    assert verdict(findings_of([group("ws_td3", dip=60)], claims=("a",)), "a") == SUPPORTED
+    assert verdict(findings_of([group("ws_td3", dip=5)], claims=("a",)), "a") == CONTRADICTED  # a mild dip
+    assert verdict(findings_of([group("ws_td3", dip=25, noise=30)], claims=("a",)), "a") == INCONCLUSIVE
+    assert verdict(findings_of([group("ws_td3", dip=60, n=2)], claims=("a",)), "a") == INCONCLUSIVE  # 2 < 3 seeds
+
+
+# --- b: the expert's critic ------------------------------------------------------------------------------------------
+def test_claim_b_has_a_less_severe_and_a_most_of_the_drop_line():
+    ws = group("ws_td3", dip=60)
+    most = findings_of([ws, group("ws_td3_q", dip=6)], claims=("b1", "b2"))  # removes 90%
+    assert verdict(most, "b1") == SUPPORTED and verdict(most, "b2") == SUPPORTED
+    some = findings_of([ws, group("ws_td3_q", dip=45)], claims=("b1", "b2"))  # removes 25%
+    assert verdict(some, "b1") == SUPPORTED and verdict(some, "b2") == CONTRADICTED
+    worse = findings_of([ws, group("ws_td3_q", dip=80)], claims=("b1", "b2"))  # a deeper drop
+    assert verdict(worse, "b1") == CONTRADICTED
+    noisy = findings_of([group("ws_td3", dip=60, noise=20), group("ws_td3_q", dip=30, noise=20)], claims=("b2",))
+    assert verdict(noisy, "b2") == INCONCLUSIVE
+
+
+# --- c: CCL-PQD drops less, for some α (Holm) ------------------------------------------------------------------------
+def test_claim_c_is_holm_corrected_over_its_alphas():
+    ws = group("ws_td3", dip=60)
+    same = Group("ccl_pqd", 0.001, ws.seeds, ws.curves)  # runs exactly like WS-TD3's: no difference at all
+    found = findings_of([ws, group("ccl_pqd", 0.01, dip=10), same], claims=("c",))
+    strong, null = (found[("c", "ccl_pqd α=0.01", "paired difference of max drop")],
+                    found[("c", "ccl_pqd α=0.001", "paired difference of max drop")])
+    assert strong.family == null.family == 2
+    assert strong.verdict == SUPPORTED and null.verdict in (INCONCLUSIVE, CONTRADICTED)
+    raw = strong.estimate.p_value(0, 0.0, ">")
+    other = null.estimate.p_value(0, 0.0, ">")
+    assert strong.p_value == pytest.approx(min(1.0, 2 * raw) if raw <= other else max(2 * other, raw))
+    deeper = findings_of([ws, group("ccl_pqd", 0.01, dip=90)], claims=("c",))
+    assert verdict(deeper, "c") == CONTRADICTED
+
+
+def test_a_p_value_below_the_level_alone_is_not_below_it_in_a_family_of_two():
+    """p = 0.02 supports a claim alone (level 0.025); beside a second α with p = 0.5, Holm makes it 0.04."""
+    import scipy.stats
+
+    from wsrl.claims import Finding, decide_family
+    from wsrl.statistics import Estimates
+
+    def finding(p):  # a mean of 5 per-seed values with se 1, at the t quantile that gives one-sided p
+        point = np.array([scipy.stats.t.isf(p, df=4)])
+        e = Estimates(point, point - 3, point + 3, 5, "student_t", np.array([1.0]), None, np.zeros(1, int))
+        return Finding("c", None, "paired difference", e, 0.0, ">", "paired difference")
+
+    alone = finding(0.02)
+    decide_family([alone], 0.025, 3, "support")
+    assert alone.p_value == pytest.approx(0.02) and alone.verdict == SUPPORTED
+    pair = [finding(0.02), finding(0.5)]
+    decide_family(pair, 0.025, 3, "support")
+    assert [f.p_value for f in pair] == pytest.approx([0.04, 0.5]) and pair[0].verdict == INCONCLUSIVE
+    assert pair[0].family == 2
+
+
+# --- d: the Pareto front ---------------------------------------------------------------------------------------------
+def _trade_off(n_points, seed=0):
+    """Constraint points behind a trade-off from (dip 60, final 140) to (dip 5, final 105)."""
+    rng = np.random.default_rng(seed)
+    return [group("grad_clip", float(i), dip=60 - 55 * t, final=140 - 35 * t - 10, seed=i)
+            for i, t in enumerate(rng.uniform(0, 1, n_points))]
+
+
+def test_claim_d_supported_when_ccl_holds_the_front_and_others_plot_behind_it():
+    groups = [group("ws_td3", dip=60, final=140), *_trade_off(12),
+              group("ccl_pqd", 0.01, dip=2, final=150), group("ccl_pqd", 0.001, dip=1, final=145)]
+    (f,) = [f for f in findings_of(groups, claims=("d",)).values() if f.claim == "d"]
+    # both CCL-PQD points are the whole front: P(2 of 2 random points of the 15 on it) = 1 / C(15, 2)
+    assert f.verdict == SUPPORTED and f.value == 1.0 and f.p_value == pytest.approx(1 / 105)
+    assert f.detail.startswith("2 of the front's 2 points are CCL-PQD (2 of 15 points are)")
+
+
+def test_claim_d_contradicted_when_ccl_is_behind_the_front():
+    groups = [group("ws_td3", dip=60, final=140), group("ppo_ws", dip=5, final=110), *_trade_off(6),
+              group("ccl_pqd", 0.01, dip=50, final=100)]
+    assert verdict(findings_of(groups, claims=("d",)), "d") == CONTRADICTED
+
+
+def test_claim_d_leaves_the_expert_critic_thin_and_diverged_groups_off_the_front():
+    """ws_td3_q dominates everything but starts from the expert's critic; a one-seed group has no
+    spread; a diverged group is no evidence: all three are left off and listed, CCL-PQD is judged without them."""
+    groups = [group("ws_td3", dip=60, final=140), group("ppo_ws", dip=5, final=110),
+              group("ws_td3_q", dip=0, final=200), group("bc_policy_penalty", 0.5, dip=0, final=190, n=1),
+              group("perturbation", 0.1, dip=0, final=195, n_diverged=2),
+              group("ccl_pqd", 0.01, dip=1, final=150)]
+    f = findings_of(groups, claims=("d",), min_seeds=3)[
+        ("d", "ccl_pqd α=0.01", "share of the Pareto front's points that are CCL-PQD")]
+    for listed in ("ws_td3_q (starts from the expert's critic)", "bc_policy_penalty α=0.5 (1 seeds < 3)",
+                   "perturbation α=0.1 (2 diverged)"):
+        assert listed in f.detail
+    assert f.value == 1.0 and f.extra["on_front"] == 1.0  # CCL-PQD dominates ws_td3 and ppo_ws
+    assert off_the_front("ws_td3_qbuf", 5, 0, 3) and not off_the_front("ccl_pqd", 5, 0, 3)
+
+
+def test_claim_d_with_every_ccl_group_diverged_is_inconclusive_not_a_crash():
+    groups = [group("ws_td3", dip=60, final=140), group("ppo_ws", dip=5, final=110),
+              Group("ccl_pqd", 0.01, np.array([], dtype=np.int64), GroupCurves(np.array([0]), np.empty((0, 1)), 0, 2),
+                    n_diverged=5)]
+    found = findings_of(groups, claims=("c", "d"))
+    assert verdict(found, "d") == INCONCLUSIVE and verdict(found, "c") == INCONCLUSIVE
+    d = [f for f in found.values() if f.claim == "d"][0]
+    assert d.n_diverged == 5 and "no CCL-PQD group qualifies" in d.detail
+
+
+# --- e: not reduced significantly, for every α ----------------------------------------------------------------------
+def test_claim_e_is_an_equivalence_style_test_with_a_margin():
+    ws = group("ws_td3", dip=60)
+    assert verdict(findings_of([ws, group("bc_q_penalty", 0.3, dip=60)], claims=("e",)), "e") == SUPPORTED
+    assert verdict(findings_of([ws, group("bc_q_penalty", 0.3, dip=6)], claims=("e",)), "e") == CONTRADICTED
+    noisy = [group("ws_td3", dip=60, noise=25), group("bc_q_penalty", 0.3, dip=50, noise=25)]
+    assert verdict(findings_of(noisy, claims=("e",)), "e") == INCONCLUSIVE  # cannot tell 17% from 25%
+
+
+# --- f: PPO ---------------------------------------------------------------------------------------------------------
+def test_claim_f_has_a_drop_a_final_and_a_max_performance_line():
+    found = findings_of([group("ws_td3", dip=60, final=140), group("ppo_ws", dip=5, final=110)], claims=("f",))
+    lines = {key[2]: f.verdict for key, f in found.items()}
+    assert lines == {"paired difference of max drop": SUPPORTED, "paired difference of final performance": SUPPORTED,
+                     "paired difference of max performance": SUPPORTED}
+    better = findings_of([group("ws_td3", dip=60, final=110), group("ppo_ws", dip=5, final=140)], claims=("f",))
+    assert better[("f", "ppo_ws", "paired difference of final performance")].verdict == CONTRADICTED
+
+
+# --- g: percentiles -------------------------------------------------------------------------------------------------
+def test_claim_g_on_per_seed_percentile_differences():
+    ws = [group("ws_td3", dip=60)]
+    assert verdict(findings_of(ws, np.array([-20.0, -18, -25, -22]), claims=("g",)), "g") == SUPPORTED
+    assert verdict(findings_of(ws, np.array([20.0, 18, 25, 22]), claims=("g",)), "g") == CONTRADICTED
+    assert verdict(findings_of(ws, np.array([-20.0, 18, -5, 7]), claims=("g",)), "g") == INCONCLUSIVE
+
+
+# --- through the stage, with a diverged run ---------------------------------------------------------------------
+def _curve_rows(method, alpha, seed, returns, diverged_at=None):
+    return pd.DataFrame({"env": "E", "expert_level": "1", "source": "bc", "method": method, "alpha": alpha,
+                         "seed": seed, "step": STEPS[:len(returns)], "return_mean": returns,
+                         "diverged_at": pd.array([diverged_at] * len(returns), dtype="Int64")})
+
+
+def test_the_findings_stage_leaves_diverged_runs_out_and_says_so():
+    """WS-TD3 dips deep on 6 seeds; PPO dips little, but 2 of its 6 runs diverged at step 25: its lines are
+    computed on the 4 complete pairs and count the 2 left out."""
+    from wsrl.stages.findings import findings
+    from wsrl.tables import FINDINGS
+
+    config = {"phases": {"collection_steps": 10, "critic_only_steps": 10, "total_steps": 70},
+              "td3": {"random_steps": 10}, "metrics": {"final_evaluations": 2},
+              "findings": {"severe_drop": 0.25, "most_of_the_drop": 0.5, "not_reduced_margin": 0.25},
+              "statistics": {"confidence": 0.95, "resamples": 300, "method": "student_t", "seed": 0, "min_seeds": 3}}
+    rng = np.random.default_rng(0)
+    rows = []
+    for seed in range(6):
+        rows.append(_curve_rows("ws_td3", math.nan, seed, [100, 100, 100, 20, 60, 110, 120, 125] + np.r_[0, 0, 0,
+                                rng.normal(0, 2, 5)]))
+        if seed < 2:
+            rows.append(_curve_rows("ppo_ws", math.nan, seed, [100, 100, 100.0], diverged_at=25))
+        else:
+            rows.append(_curve_rows("ppo_ws", math.nan, seed, [100, 100, 100, 95, 97, 100, 101, 102] + np.r_[0, 0, 0,
+                                    rng.normal(0, 2, 5)]))
+    table = findings(config, pd.concat(rows, ignore_index=True), None)
+    assert table.dtypes.astype(str).to_dict() == FINDINGS
+    ppo = table[table["method"] == "ppo_ws"]
+    assert len(ppo) == 3 and (ppo["n_seeds"] == 4).all() and (ppo["n_diverged"] == 2).all()
+    assert ppo["notes"].str.contains("2 diverged run").all()
+    assert table.set_index("claim").loc["a", "verdict"] == SUPPORTED
+    assert (table["interval_method"] == "student_t").all() and table["quote"].str.len().gt(20).all()
+
+
+# --- the rules as tests ------------------------------------------------------------------------------------------
+def test_with_no_effect_no_rule_says_supported_in_more_than_5_percent_of_studies():
+    """1,000 simulated studies of 5 seeds, each claim's hypothesis false at its boundary."""
+    shares = verdict_rules.supported_shares(5, 1000, "null", Intervals(0.95, "student_t", 2000, 0), resamples=100)
+    null_lines = {name: share for name, share in shares.items() if verdict_rules.is_null_line(name)}
+    assert {name.split(":")[0].split(" ")[0] for name in null_lines} == {"a", "b1", "b2", "c", "d", "e", "f", "g"}
+    assert all(share <= 0.05 for share in null_lines.values()), null_lines

@@ -1,0 +1,376 @@
+"""The paper's claims and the rules that test them (results/findings.md; README "Statistics").
+
+Each claim quotes the sentence of the paper it tests and states its rule. A rule is a one-sided
+test on the paper's side of a threshold at level (1 - confidence) / 2, on an interval over seeds
+(wsrl.statistics); a claim that holds "for some α" is Holm-corrected over its α, one that holds
+"for every α" is tested α by α (an intersection-union test needs no correction) and its
+contradiction, "some α does reduce it", is Holm-corrected instead. Claim d is a permutation
+test of where CCL-PQD's points lie on the Pareto front. Every group is its runs that did not
+diverge; the runs a finding leaves out are counted in it.
+
+The functions here work on arrays (GroupCurves), so the same rules run on the study's curves
+(wsrl.stages.findings) and on simulated studies with a known answer (benchmarks/verdict_rules.py,
+tests/test_claims.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.stats
+
+from wsrl import methods
+from wsrl.metrics import VALUE, GroupCurves, pareto_front
+from wsrl.statistics import CONTRADICTED, INCONCLUSIVE, SUPPORTED, Estimates, Intervals, decide, holm, opposite
+
+REFERENCE = "ws_td3"
+CCL = "ccl_pqd"
+
+
+@dataclass(frozen=True)
+class Claim:
+    statement: str
+    quote: str  # the paper's sentence, and where it stands
+    rule: str  # how the study tests it ({placeholders} from the config's thresholds)
+
+
+CLAIMS = {
+    "a": Claim("WS-TD3 degrades severely",
+               "\"initializing off-policy algorithms like DDPG, SAC, or TD3 with a policy that achieves "
+               "moderate-to-expert performance results in an initial severe degradation of the policy\" (section 1)",
+               "the max drop of WS-TD3's mean curve, as a fraction of |m_0|, is below -{severe_drop:g} "
+               "(a drop of more than {severe_drop:.0%} of the start is severe)"),
+    "b1": Claim("the expert's critic (and buffer) makes the drop less severe",
+                "\"Degradation is less severe when Q-net and/or buffer is loaded along with the actor\" (Fig 1)",
+                "the fraction of WS-TD3's drop that ws_td3_q (ws_td3_qbuf) removes is above 0, each on its own "
+                "(the mean curves' max drops, seeds paired)"),
+    "b2": Claim("the expert's critic (and buffer) removes most of the drop",
+                "\"Why then does training with Q_β lead to stable policy updates whereas Q_NL results in severe "
+                "degeneration in policy performance?\" (section 3.3)",
+                "the fraction of WS-TD3's drop removed is above {most_of_the_drop:g}"),
+    "c": Claim("CCL-PQD drops less than WS-TD3",
+               "\"While CCL-PQD does not always achieve the highest maximum and average reward, it still "
+               "eliminates or significantly reduces degradation.\" (section 6)",
+               "the mean over seeds of the paired difference of per-run max drop (CCL-PQD - WS-TD3) is above 0 "
+               "for some α: Holm-corrected over the configured α"),
+    "d": Claim("CCL-PQD spans the Pareto front",
+               "\"CCL-PQD often spans the Pareto Front across the possible values for the constraint factor [...] "
+               "Other constraint methods usually plot behind the Pareto Front\" (section 6, Fig 12)",
+               "over the methods that start from π_β alone (never those that load the expert's critic or buffer; "
+               "groups with fewer than {min_seeds} complete runs or a diverged run left off and listed), CCL-PQD "
+               "holds more of the front than k points drawn at random from the M would (hypergeometric p of the "
+               "observed count) and some CCL-PQD α is on the front in >= {confidence:.0%} of resamples of the "
+               "seeds; contradicted when it is on the front in <= {rest:.0%} of them"),
+    "e": Claim("the BC penalty on the Q-net does not reduce the drop significantly",
+               "\"We found degradation was significantly reduced in the first two methods but not in the latter "
+               "for any α\" (section 4.3)",
+               "for every α, the fraction of WS-TD3's drop removed is below the margin {not_reduced_margin:g} "
+               "(an equivalence-style test: the reduction is confidently smaller than the margin); contradicted "
+               "when it is confidently above it for some α (Holm-corrected)"),
+    "f": Claim("warm-start PPO degrades less but performs worse in the long run",
+               "\"Warm-Start on-policy RL (PPO) producing less degradation but lower final performance and "
+               "Warm-Start off-policy RL resulting in more degradation but higher performance in the long run\" "
+               "(section 6)",
+               "paired by seed against WS-TD3: max drop difference above 0, final performance (mean of the last "
+               "{final_evaluations} evaluations) difference below 0; max performance difference below 0 "
+               "beside it; each line its own test (the claim is their conjunction)"),
+    "g": Claim("Q_NL ranks the behavioural action lower than Q_β",
+               "\"Q_NL(s_β, a_β) is in the 46th percentile on average versus Q_β(s_β, a_β) in the 66th "
+               "percentile on average\" (section 3.3, ~4K expert)",
+               "the mean over seeds of the per-seed mean percentile of a_β, Q_NL minus Q_β, is below 0"),
+}
+
+
+@dataclass(frozen=True)
+class Thresholds:
+    severe_drop: float
+    most_of_the_drop: float
+    not_reduced_margin: float
+    final_evaluations: int
+
+    @classmethod
+    def from_config(cls, config: dict) -> Thresholds:
+        f = config["findings"]
+        return cls(f["severe_drop"], f["most_of_the_drop"], f["not_reduced_margin"],
+                   config["metrics"]["final_evaluations"])
+
+
+@dataclass(frozen=True)
+class Group:
+    """One method x α of a panel: its complete runs (seed order) and how many diverged."""
+
+    method: str
+    alpha: float
+    seeds: np.ndarray
+    curves: GroupCurves
+    n_diverged: int = 0
+
+    @property
+    def n(self) -> int:
+        return len(self.seeds)
+
+    @property
+    def label(self) -> str:
+        return self.method if math.isnan(self.alpha) else f"{self.method} α={self.alpha:g}"
+
+    def on_seeds(self, seeds: np.ndarray) -> GroupCurves:
+        rows = [int(np.flatnonzero(self.seeds == s)[0]) for s in seeds]
+        c = self.curves
+        return GroupCurves(c.steps, c.returns[rows], c.window, c.final)
+
+
+@dataclass
+class Finding:
+    """One line of findings.md, before its verdict (which may depend on its family)."""
+
+    claim: str
+    group: Group | None
+    quantity: str
+    estimate: Estimates | None
+    threshold: float
+    expected: str  # "<" / ">" (a test of the value) or "front" (claim d)
+    coverage_quantity: str | None  # the quantity of the coverage table its interval is measured on
+    n_diverged: int = 0
+    detail: str = ""
+    family: int = 1
+    p_value: float = math.nan  # on the paper's side, Holm-adjusted within the family
+    verdict: str = INCONCLUSIVE
+    value: float = math.nan  # claim d: the value it reports (tests read `estimate`)
+    extra: dict = field(default_factory=dict)
+
+
+def _common(a: Group, b: Group) -> tuple[np.ndarray, GroupCurves, GroupCurves]:
+    seeds = np.intersect1d(a.seeds, b.seeds)
+    return seeds, a.on_seeds(seeds), b.on_seeds(seeds)
+
+
+def _left_out(*groups: Group) -> int:
+    return sum(g.n_diverged for g in groups)
+
+
+def relative_drop(ws: Group, intervals: Intervals, key: str) -> Estimates:
+    """Max drop of the mean curve over |m_0| (a, "severe")."""
+    c = ws.curves
+
+    def statistic(index):
+        v = c.values(index)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.stack([v[VALUE["max_drop"]] / np.abs(v[VALUE["initial_return"]])])
+
+    return intervals.estimate(ws.n, statistic, key)
+
+
+def drop_removed(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, key: str) -> Estimates:
+    """1 - (drop of mine's mean curve) / (drop of the reference's), seeds paired (same order) and resampled jointly."""
+
+    def statistic(index):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.stack([1.0 - mine.values(index)[VALUE["max_drop"]] / reference.values(index)[VALUE["max_drop"]]])
+
+    return intervals.estimate(mine.n, statistic, key)
+
+
+def run_outcomes(curves: GroupCurves) -> dict[str, np.ndarray]:
+    """Per-run max drop, max and final performance of complete runs, as run_metrics defines them."""
+    r = curves.returns
+    return {"max_drop": r.min(axis=1) - r[:, 0], "max_performance": r.max(axis=1),
+            "final_performance": r[:, -curves.final:].mean(axis=1)}
+
+
+def paired_difference(mine: GroupCurves, reference: GroupCurves, metrics: list[str], intervals: Intervals,
+                      key: str) -> Estimates:
+    """Mean over seeds of the per-run differences (mine - reference) of each metric (same seed order)."""
+    a, b = run_outcomes(mine), run_outcomes(reference)
+    d = np.stack([a[m] - b[m] for m in metrics])
+    return intervals.estimate(mine.n, lambda index: d[:, index].mean(axis=-1), key)
+
+
+def decide_family(findings: list[Finding], level: float, min_seeds: int, correct: str | None) -> None:
+    """Verdicts of one claim's tests: `correct` names the side ("support" / "contradict") that a
+    "for some α" reading makes Holm-correct over the family, None for tests that stand alone."""
+    tests = [f for f in findings if f.estimate is not None]
+    support = [f.estimate.p_value(0, f.threshold, f.expected) for f in tests]
+    contradict = [f.estimate.p_value(0, f.threshold, opposite(f.expected)) for f in tests]
+    if correct == "support":
+        support = holm(support)
+    elif correct == "contradict":
+        contradict = holm(contradict)
+    for f, s, c in zip(tests, support, contradict):
+        f.family, f.p_value = (len(tests) if correct else 1), float(s)
+        f.verdict = decide(s, c, level, f.estimate.n, min_seeds)
+
+
+def pairs_with(reference: Group | None, group: Group) -> tuple[np.ndarray, GroupCurves, GroupCurves] | None:
+    if reference is None or reference.n == 0 or group.n == 0:
+        return None
+    seeds, mine, ref = _common(group, reference)
+    return (seeds, mine, ref) if len(seeds) else None
+
+
+def _no_evidence(claim: str, group: Group, quantity: str, threshold: float, expected: str, why: str,
+                 left_out: int) -> Finding:
+    return Finding(claim, group, quantity, None, threshold, expected, None, left_out, why)
+
+
+def off_the_front(method: str, complete_runs: int, diverged_runs: int, min_seeds: int) -> str:
+    """Why a group is no point of the Pareto front (claim d and Fig 12 alike), or "" when it is one.
+
+    The front compares methods that start from π_β alone: ws_td3_q and ws_td3_qbuf load the
+    expert's critic (privileged information, Fig 1's analysis, not Fig 12's competitors), TD3 from
+    scratch has no start to drop from; a group with a diverged run or too few runs has no
+    trustworthy point."""
+    definition = methods.get(method)
+    if definition.needs_expert_critic:
+        return "starts from the expert's critic"
+    if definition.from_scratch:
+        return "from scratch"
+    if diverged_runs:
+        return f"{diverged_runs} diverged"
+    if complete_runs < min_seeds:
+        return f"{complete_runs} seeds < {min_seeds}"
+    return ""
+
+
+def front_finding(groups: list[Group], intervals: Intervals, resamples: int, min_seeds: int,
+                  key: str) -> Finding | None:
+    """Claim d on one panel's groups (see CLAIMS["d"])."""
+    ccl = [g for g in groups if g.method == CCL]
+    if not ccl:
+        return None
+    left_off, eligible = [], []
+    for g in groups:
+        why = off_the_front(g.method, g.n, g.n_diverged, min_seeds)
+        if why:
+            left_off.append(f"{g.label} ({why})")
+        else:
+            eligible.append(g)
+    is_ccl = np.array([g.method == CCL for g in eligible], dtype=bool)
+    quantity = "share of the Pareto front's points that are CCL-PQD"
+    detail = "left off the front: " + ", ".join(left_off) if left_off else ""
+    n = min((g.n for g in ccl), default=0)
+    if not is_ccl.any():
+        return Finding("d", ccl[0], quantity, None, math.nan, "front", None, _left_out(*ccl),
+                       f"no CCL-PQD group qualifies; {detail}", value=math.nan, extra={"n": n})
+    rng = intervals.rng(key)
+    xy = np.empty((resamples + 1, len(eligible), 2))
+    for j, g in enumerate(eligible):
+        index = np.vstack([np.arange(g.n), rng.integers(0, g.n, (resamples, g.n))])  # row 0: the estimate
+        v = g.curves.values(index)
+        xy[:, j] = np.stack([v[VALUE["max_drop"]], v[VALUE["max_performance"]]], axis=-1)
+    fronts = pareto_front(xy[..., 0], xy[..., 1])  # [resamples + 1, M]
+    observed = fronts[0]
+    m, f, k, hits = len(eligible), int(observed.sum()), int(is_ccl.sum()), int((observed & is_ccl).sum())
+    p = float(scipy.stats.hypergeom.sf(hits - 1, m, f, k))  # P(at least `hits` of k random points on the front)
+    on_front = float((fronts[1:] & is_ccl).any(axis=1).mean())
+    span = float(((fronts[1:] & is_ccl).sum(axis=1) / fronts[1:].sum(axis=1)).mean())
+    summary = (f"{hits} of the front's {f} points are CCL-PQD ({k} of {m} points are); some CCL-PQD α on the front "
+               f"in {on_front:.0%} of resamples; CCL-PQD's mean share of the front over resamples {span:.0%}")
+    finding = Finding("d", ccl[0], quantity, None, math.nan, "front", None, 0,
+                      summary + (f"; {detail}" if detail else ""), value=hits / f,
+                      extra={"n": min(g.n for g, c in zip(eligible, is_ccl) if c), "on_front": on_front, "p": p})
+    finding.p_value = p
+    return finding
+
+
+def decide_front(finding: Finding, confidence: float, level: float, min_seeds: int) -> None:
+    if "p" not in finding.extra:  # no CCL-PQD group qualifies
+        finding.verdict = INCONCLUSIVE
+        return
+    on_front, p, n = finding.extra["on_front"], finding.extra["p"], finding.extra["n"]
+    if n < min_seeds:
+        finding.verdict = INCONCLUSIVE
+    elif p <= level and on_front >= confidence:
+        finding.verdict = SUPPORTED
+    elif on_front <= 1.0 - confidence:
+        finding.verdict = CONTRADICTED
+    else:
+        finding.verdict = INCONCLUSIVE
+
+
+def panel_findings(groups: list[Group], percentile_differences: np.ndarray | None, thresholds: Thresholds,
+                   intervals: Intervals, min_seeds: int, resamples: int, key: str,
+                   claims: tuple[str, ...] = tuple(CLAIMS)) -> list[Finding]:
+    """The findings of `claims` (default every claim) on one env x level x source (groups: its method x α,
+    complete runs)."""
+    findings = _panel_findings(groups, percentile_differences, thresholds, intervals, min_seeds, resamples, key,
+                               claims)
+    return [f for f in findings if f.claim in claims]
+
+
+def _panel_findings(groups, percentile_differences, thresholds, intervals, min_seeds, resamples, key, claims):
+    level = intervals.test_level
+    by = {(g.method, None if math.isnan(g.alpha) else g.alpha): g for g in groups}
+    ws = by.get((REFERENCE, None))
+    out: list[Finding] = []
+    if ws is None:
+        return out
+    # a: severe degradation
+    quantity = "max drop of the mean curve / |m_0|"
+    if ws.n == 0:
+        a = _no_evidence("a", ws, quantity, -thresholds.severe_drop, "<", "every run diverged", ws.n_diverged)
+    else:
+        a = Finding("a", ws, quantity, relative_drop(ws, intervals, f"a|{key}"), -thresholds.severe_drop, "<",
+                    "relative drop", ws.n_diverged)
+    decide_family([a], level, min_seeds, None)
+    out.append(a)
+    # b and e: the fraction of WS-TD3's drop a method removes
+    for claim_thresholds, names, correct in (
+            ((("b1", 0.0, ">"), ("b2", thresholds.most_of_the_drop, ">")), ("ws_td3_q", "ws_td3_qbuf"), None),
+            ((("e", thresholds.not_reduced_margin, "<"),), ("bc_q_penalty",), "contradict")):
+        families = {claim: [] for claim, *_ in claim_thresholds}
+        for g in (g for g in groups if g.method in names):
+            pairs = pairs_with(ws, g)
+            estimate = None if pairs is None else drop_removed(pairs[1], pairs[2], intervals, f"drop|{key}|{g.label}")
+            for claim, threshold, expected in claim_thresholds:
+                quantity = "fraction of WS-TD3's drop removed"
+                families[claim].append(
+                    _no_evidence(claim, g, quantity, threshold, expected, "no pair of complete runs",
+                                 _left_out(g, ws)) if estimate is None else
+                    Finding(claim, g, quantity, estimate, threshold, expected, "fraction removed", _left_out(g, ws)))
+        for family in families.values():
+            decide_family(family, level, min_seeds, correct)
+            out += family
+    # c and f: paired differences of per-run outcomes
+    for claim, method, lines, correct in (
+            ("c", CCL, (("max_drop", ">"),), "support"),
+            ("f", "ppo_ws", (("max_drop", ">"), ("final_performance", "<"), ("max_performance", "<")), None)):
+        family = []
+        for g in (g for g in groups if g.method == method):
+            pairs = pairs_with(ws, g)
+            estimate = (None if pairs is None else paired_difference(
+                pairs[1], pairs[2], [m for m, _ in lines], intervals, f"{claim}|{key}|{g.label}"))
+            for i, (metric, expected) in enumerate(lines):
+                quantity = f"paired difference of {metric.replace('_', ' ')} vs WS-TD3"
+                if estimate is None:
+                    finding = _no_evidence(claim, g, quantity, 0.0, expected, "no pair of complete runs",
+                                           _left_out(g, ws))
+                else:
+                    single = Estimates(estimate.point[i:i + 1], estimate.low[i:i + 1], estimate.high[i:i + 1],
+                                       estimate.n, estimate.method, estimate.se[i:i + 1],
+                                       None if estimate.distribution is None else estimate.distribution[i:i + 1],
+                                       estimate.degenerate[i:i + 1])
+                    finding = Finding(claim, g, quantity, single, 0.0, expected, "paired difference",
+                                      _left_out(g, ws))
+                family.append(finding)
+        if correct is None:
+            for finding in family:
+                decide_family([finding], level, min_seeds, None)
+        else:
+            decide_family(family, level, min_seeds, correct)
+        out += family
+    # d: the Pareto front
+    d = front_finding(groups, intervals, resamples, min_seeds, f"d|{key}") if "d" in claims else None
+    if d is not None:
+        decide_front(d, intervals.confidence, level, min_seeds)
+        out.append(d)
+    # g: the percentile of a_β under Q_NL and Q_β (per seed)
+    if percentile_differences is not None and len(percentile_differences):
+        diffs = np.asarray(percentile_differences, dtype=np.float64)
+        estimate = intervals.estimate(len(diffs), lambda index: np.stack([diffs[index].mean(axis=-1)]), f"g|{key}")
+        g = Finding("g", None, "mean percentile of a_β, Q_NL minus Q_β (points)", estimate, 0.0, "<",
+                    "paired difference")
+        decide_family([g], level, min_seeds, None)
+        out.append(g)
+    return out
