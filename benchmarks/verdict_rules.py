@@ -104,7 +104,7 @@ def panels(rng, n: int, scenario: str) -> list[tuple[tuple[str, ...], list[Group
 
 
 # Under the null scenario, the lines whose hypothesis is false (b1 on ws_td3_qbuf, which removes half, is not).
-NULL_LINES = ("a: ws_td3", "b1: ws_td3_q", "b2: ws_td3_qbuf", "b2: ws_td3_q", "c", "d", "e", "f", "g")
+NULL_LINES = ("a: ws_td3:", "b1: ws_td3_q:", "b2: ws_td3_qbuf:", "b2: ws_td3_q:", "c", "d", "e", "f", "g")
 
 
 def supported_shares(n: int, studies: int, scenario: str, intervals: Intervals, resamples: int = 200,

@@ -302,6 +302,7 @@ def test_diverged_runs_are_no_evidence_in_any_table(smoke_study, smoke, tmp_path
 
     config = copy.deepcopy(smoke)
     config["methods"]["ppo_ws"]["lr"] = 1e30
+    config["diagnostics"]["envs"] = []  # (this copy has no diagnostics tables; claim g is not at stake)
     config = study_config.validate(config)
     study_copy(smoke_study, tmp_path, "runs")
     monkeypatch.chdir(tmp_path)

@@ -216,7 +216,7 @@ def test_a_resume_state_of_other_settings_is_discarded_not_continued(smoke_study
     resume_dir = workdir / key.directory / RESUME_DIR
     _sigterm_after_first_save(workdir, fast_resume, _warmstart_args(key), resume_dir)
     changed = copy.deepcopy(fast_resume)
-    changed["diagnostics"]["checkpoint_steps"] = [1800]
+    changed["diagnostics"]["checkpoint_steps"] = [2100]
     code, out, err = _finish(_stage(workdir, changed, *_warmstart_args(key)))
     assert code == 0, err
     assert "discarding the resume state" in out and "checkpoint_steps" in out and "resuming from step" not in out
@@ -254,17 +254,17 @@ def test_raising_an_experts_budget_continues_its_state(references, tmp_path):
     """README's remedy for an unreachable level (raise max_steps) continues the saved run: same expert as a run
     with the larger budget from the start."""
     config, build = references
-    level = 30  # not reached within 1,000 steps in the smoke config
-    short, long = _expert_config(config, level, max_steps=1000), _expert_config(config, level, max_steps=6000)
-    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", str(level))
-    reference = build("expert-30", long, args, copied=None)
+    # level 5 is reached at step 7,200 in the smoke config: not within 3,000 steps
+    short, long = _expert_config(config, max_steps=3000), _expert_config(config, max_steps=8000)
+    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "5")
+    reference = build("expert", _expert_config(config), args, copied=None)  # the shipped budget, 40,000
     workdir = tmp_path / "run"
     workdir.mkdir()
     code, _, err = _finish(_stage(workdir, short, *args))
-    assert code == 2 and "not reached within config.envs.HalfCheetah-v5.expert.max_steps = 1000" in err, err
+    assert code == 2 and "not reached within config.envs.HalfCheetah-v5.expert.max_steps = 3000" in err, err
     code, out, err = _finish(_stage(workdir, long, *args))
     assert code == 0 and "resuming from step" in out, err
-    for path in _expert_files(str(level)):
+    for path in _expert_files("5"):
         assert _content(workdir / path) == _content(reference / path), path
 
 
@@ -318,11 +318,14 @@ def test_a_live_process_keeps_its_resume_state(smoke_study, fast_resume, tmp_pat
     first = _stage(workdir, fast_resume, *_warmstart_args(key))
     lock = workdir / key.directory / RESUME_DIR / "owner.json"
     while not lock.exists() and first.poll() is None:
-        time.sleep(0.02)
-    code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
+        time.sleep(0.01)
+    first.send_signal(signal.SIGSTOP)  # alive, and holding its state, while the second one starts
+    try:
+        code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
+    finally:
+        first.kill()
+        first.communicate()
     assert code == 2 and f"held by a live process (PID {first.pid} on this host)" in err, err
-    first.kill()
-    first.communicate()
 
 
 @pytest.mark.parametrize("damage", ["state", "chunk"])

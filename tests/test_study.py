@@ -96,28 +96,35 @@ def _check_curve(curve: pd.DataFrame, config: dict, phases_allowed: set[str]) ->
 # --- stage 1: train-expert -------------------------------------------------------------------------
 def test_td3_runs_and_expert_snapshots(smoke_study, smoke_config):
     for env in smoke_config["envs"]:
-        for seed in grid.td3_seeds(smoke_config, env):
+        for seed in grid.baseline_seeds(smoke_config, env):
             curve = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=seed))
             _check_curve(curve, smoke_config, {"collection", "policy"})
             assert (curve["method"] == "td3").all() and (curve["seed"] == seed).all()
-            assert curve["step"].iloc[-1] >= smoke_config["phases"]["total_steps"]
+            assert curve["step"].iloc[-1] == smoke_config["phases"]["total_steps"]
             random_steps = smoke_config["td3"]["random_steps"]
             assert (curve.loc[curve["step"] <= random_steps, "phase"] == "collection").all()
             assert (smoke_study / grid.TD3_DIR.format(env=env, seed=seed) / "config.yaml").is_file()
-        expert_seed = grid.expert_seed(smoke_config, env)
-        if expert_seed is None:
+        if grid.is_scripted(smoke_config, env):
             continue
-        curve = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=expert_seed))
+        expert_seed = grid.expert_seed(smoke_config, env)
         for level, tag in zip(smoke_config["envs"][env]["expert"]["levels"], grid.levels(smoke_config, env)):
-            snap = torch.load(smoke_study / grid.snapshot_path(env, expert_seed, tag), weights_only=False)
-            assert snap["return_mean"] >= level
-            # The snapshot is the first evaluation at or above the level.
+            curve = pd.read_parquet(smoke_study / grid.EXPERT_CURVE.format(env=env, level=tag))
+            snap = torch.load(smoke_study / grid.snapshot_path(env, tag), weights_only=False)
+            assert snap["return_mean"] >= level and snap["seed"] == expert_seed
+            # The expert is the first evaluation at or above the level, and its run stops there.
             first = curve.loc[curve["return_mean"] >= level, "step"].iloc[0]
-            assert snap["step"] == first
+            assert snap["step"] == first == curve["step"].iloc[-1]
             assert {"actor", "critic", "critic_target", "actor_target", "critic_opt"} <= set(snap["agent"])
-            buffer = torch.load(smoke_study / grid.snapshot_buffer_path(env, expert_seed, tag), weights_only=False)
+            buffer = torch.load(smoke_study / grid.snapshot_buffer_path(env, tag), weights_only=False)
             assert buffer["rows"].shape == (snap["step"], 2 * snap["obs_dim"] + snap["act_dim"] + 2)
             assert torch.isfinite(buffer["rows"]).all()
+            # Every level's expert is the same run, stopped at its level: the expert seed's baseline curve
+            # (when the env runs it) agrees with it up to there.
+            if expert_seed in grid.baseline_seeds(smoke_config, env):
+                baseline = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=expert_seed))
+                columns, common = ["step", "return_mean", "critic_loss"], min(len(baseline), len(curve))
+                pd.testing.assert_frame_equal(baseline[columns].iloc[:common].reset_index(drop=True),
+                                              curve[columns].iloc[:common].reset_index(drop=True))
 
 
 # --- stage 2: rollout ------------------------------------------------------------------------------
@@ -340,8 +347,9 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
     assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
     assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
-    front = table[table["claim"] == "d"]
-    assert front["notes"].str.contains("left off the front: .*ws_td3_q .starts from the expert's critic.").all()
+    front = table[(table["claim"] == "d") & (table["expert_level"] != grid.SCRIPTED)]  # (Fetch runs no ws_td3_q)
+    assert len(front) and front["notes"].str.contains(
+        "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
     text = (smoke_study / grid.FINDINGS_MD).read_text()
     assert "supported" in text and "contradicted" in text and "inconclusive" in text  # the rule is stated
     assert all(claim.quote in text for claim in CLAIMS.values())
@@ -361,7 +369,8 @@ def test_paper_comparison_sets_table_one_beside_the_study(smoke_study, smoke_con
     assert (table["paper_steps"] == 1_000_000).all() and table["budgets_differ"].all()
     assert (table["study_steps"] == smoke_config["phases"]["total_steps"]).all()
     text = (smoke_study / grid.PAPER_COMPARISON_MD).read_text()
-    assert text.count("†") == len(table) and "-576.9 (1 (and 4))" in text
+    rows = [line for line in text.splitlines() if line.startswith("| HalfCheetah")]
+    assert len(rows) == len(table) and all(line.endswith("† |") for line in rows) and "-576.9 (1 (and 4))" in text
 
 
 def test_perturbation_starts_where_every_other_method_starts(smoke_study, smoke_config):

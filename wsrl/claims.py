@@ -307,7 +307,7 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
     if ws is None:
         return out
     # a: severe degradation
-    quantity = "max drop of the mean curve / |m_0|"
+    quantity = "max drop of the mean curve over abs(m_0)"
     if ws.n == 0:
         a = _no_evidence("a", ws, quantity, -thresholds.severe_drop, "<", "every run diverged", ws.n_diverged)
     else:

@@ -192,14 +192,6 @@ def opposite(expected: str) -> str:
     return {"<": ">", ">": "<"}[expected]
 
 
-def verdicts(tests: list[tuple[Estimates, int, float, str]], level: float, min_seeds: int) -> list[str]:
-    """The verdicts of a family of tests (value index, threshold, paper's direction), Holm-corrected
-    on each side. A family of one is a plain one-sided test."""
-    support = holm([e.p_value(i, threshold, expected) for e, i, threshold, expected in tests])
-    contradict = holm([e.p_value(i, threshold, opposite(expected)) for e, i, threshold, expected in tests])
-    return [decide(s, c, level, e.n, min_seeds) for (e, *_), s, c in zip(tests, support, contradict)]
-
-
 def mean_interval(values, confidence: float) -> tuple[float, float]:
     """Student's t interval of the mean of `values` (NaN with fewer than 2): what student_t gives a mean."""
     v = np.asarray(values, dtype=np.float64)
