@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from benchmarks import interval_coverage
+from helpers import REPO
 from wsrl.metrics import VALUE, GroupCurves, compare, run_metrics, summarise, tail_mean
 from wsrl.statistics import (CONTRADICTED, INCONCLUSIVE, SUPPORTED, Intervals, decide, holm, mean_interval,
                              probability_greater)
@@ -159,7 +160,8 @@ def test_one_undefined_leave_one_out_value_does_not_make_the_t_interval_nan():
     e = STUDENT_T.estimate(4, ratio, "ratio")
     assert e.degenerate[0] == 1 and np.isfinite(e.low[0]) and np.isfinite(e.high[0])
     defined = np.array([5.0, 4.0, 3.0]) / 2.0  # leaving out seeds 0, 1, 2
-    se = math.sqrt(2 / 3 * np.sum((defined - defined.mean()) ** 2))
+    # the jackknife's (n - 1)/n times the sum over n leave-one-outs, estimated as n/m times the m defined
+    se = math.sqrt((4 - 1) / 3 * np.sum((defined - defined.mean()) ** 2))
     assert e.se[0] == pytest.approx(se)
 
 
@@ -187,7 +189,7 @@ def test_the_default_intervals_cover_93_to_97_percent_at_5_seeds():
     findings.md quotes holds exactly this measurement."""
     from wsrl import config as study_config
 
-    method = study_config.load(["config/config.yaml"])["statistics"]["method"]
+    method = study_config.load([REPO / "config" / "config.yaml"])["statistics"]["method"]
     measured = interval_coverage.coverage(interval_coverage.intervals_of(method), 5, 1000, "normal")
     assert all(0.93 <= c <= 0.97 for c in measured), dict(zip(interval_coverage.QUANTITIES, measured))
     table = {r["quantity"]: float(r["coverage"]) for r in csv.DictReader(

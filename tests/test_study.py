@@ -60,7 +60,8 @@ PAPER_COMPARISON_DTYPES = {
     "env": "string", "paper_env": "string", "expert_level": "string", "source": "string", "method": "string",
     "alpha": "float64", "metric": "string", "paper_value": "float64", "paper_row": "string",
     "study_value": "float64", "ci_low": "float64", "ci_high": "float64", "n_seeds": "int64",
-    "paper_in_interval": "bool", "paper_steps": "int64", "study_steps": "int64", "budgets_differ": "bool",
+    "n_diverged": "int64", "paper_in_interval": "bool", "paper_steps": "int64", "study_steps": "int64",
+    "budgets_differ": "bool",
 }
 PHASE_ORDER = {"collection": 0, "critic_only": 1, "policy": 2}
 

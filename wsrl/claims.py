@@ -4,9 +4,9 @@ Each claim quotes the sentence of the paper it tests and states its rule. A rule
 test on the paper's side of a threshold at level (1 - confidence) / 2, on an interval over seeds
 (wsrl.statistics); a claim that holds "for some α" is Holm-corrected over its α, one that holds
 "for every α" is tested α by α (an intersection-union test needs no correction) and its
-contradiction, "some α does reduce it", is Holm-corrected instead. Claim d is a permutation
-test of where CCL-PQD's points lie on the Pareto front. Every group is its runs that did not
-diverge; the runs a finding leaves out are counted in it.
+contradiction, "some α does reduce it", is Holm-corrected instead. Claim d is a permutation test
+(its exact distribution is hypergeometric) of how many of CCL-PQD's points lie on the Pareto
+front. Every group is its runs that did not diverge; the runs a finding leaves out are counted.
 
 The functions here work on arrays (GroupCurves), so the same rules run on the study's curves
 (wsrl.stages.findings) and on simulated studies with a known answer (benchmarks/verdict_rules.py,
@@ -22,7 +22,7 @@ import numpy as np
 import scipy.stats
 
 from wsrl import methods
-from wsrl.metrics import VALUE, GroupCurves, pareto_front
+from wsrl.metrics import VALUE, GroupCurves, outcomes, pareto_front
 from wsrl.statistics import CONTRADICTED, INCONCLUSIVE, SUPPORTED, Estimates, Intervals, decide, holm, opposite
 
 REFERENCE = "ws_td3"
@@ -172,17 +172,10 @@ def drop_removed(mine: GroupCurves, reference: GroupCurves, intervals: Intervals
     return intervals.estimate(mine.n, statistic, key)
 
 
-def run_outcomes(curves: GroupCurves) -> dict[str, np.ndarray]:
-    """Per-run max drop, max and final performance of complete runs, as run_metrics defines them."""
-    r = curves.returns
-    return {"max_drop": r.min(axis=1) - r[:, 0], "max_performance": r.max(axis=1),
-            "final_performance": r[:, -curves.final:].mean(axis=1)}
-
-
 def paired_difference(mine: GroupCurves, reference: GroupCurves, metrics: list[str], intervals: Intervals,
                       key: str) -> Estimates:
     """Mean over seeds of the per-run differences (mine - reference) of each metric (same seed order)."""
-    a, b = run_outcomes(mine), run_outcomes(reference)
+    a, b = outcomes(mine.returns, mine.final), outcomes(reference.returns, reference.final)
     d = np.stack([a[m] - b[m] for m in metrics])
     return intervals.estimate(mine.n, lambda index: d[:, index].mean(axis=-1), key)
 
@@ -200,6 +193,8 @@ def decide_family(findings: list[Finding], level: float, min_seeds: int, correct
     for f, s, c in zip(tests, support, contradict):
         f.family, f.p_value = (len(tests) if correct else 1), float(s)
         f.verdict = decide(s, c, level, f.estimate.n, min_seeds)
+        if correct == "contradict":  # what decides "contradicted" here is the corrected other side
+            f.detail = "; ".join(filter(None, [f.detail, f"Holm-adjusted p on the other side {c:.3g}"]))
 
 
 def pairs_with(reference: Group | None, group: Group) -> tuple[np.ndarray, GroupCurves, GroupCurves] | None:
@@ -278,10 +273,8 @@ def decide_front(finding: Finding, confidence: float, level: float, min_seeds: i
     if "p" not in finding.extra:  # no CCL-PQD group qualifies
         finding.verdict = INCONCLUSIVE
         return
-    on_front, p, n = finding.extra["on_front"], finding.extra["p"], finding.extra["n"]
-    if n < min_seeds:
-        finding.verdict = INCONCLUSIVE
-    elif p <= level and on_front >= confidence:
+    on_front, p = finding.extra["on_front"], finding.extra["p"]  # (thin groups are off the front already)
+    if p <= level and on_front >= confidence:
         finding.verdict = SUPPORTED
     elif on_front <= 1.0 - confidence:
         finding.verdict = CONTRADICTED

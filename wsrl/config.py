@@ -123,7 +123,13 @@ def _number_hint(value, expected) -> str:
             number = float(value)
         except ValueError:
             return ""
-        written = f"{int(number)}" if expected == "integer" and number.is_integer() else f"{number:.1e}"
+        types = expected if isinstance(expected, list) else [expected]
+        if "integer" in types and number.is_integer():
+            written = f"{int(number)}"
+        else:  # every digit, in a form YAML 1.1 reads as a number: a dot in the mantissa, a signed exponent
+            mantissa, _, exponent = repr(number).partition("e")
+            written = (mantissa if "." in mantissa else mantissa + ".0") + (f"e{'' if exponent[0] in '+-' else '+'}"
+                                                                           f"{exponent}" if exponent else "")
         return f"; YAML reads {value!r} as a string (an exponent needs a dot and a sign in YAML 1.1): write {written}"
     return ""
 

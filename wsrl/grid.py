@@ -156,13 +156,13 @@ def policy_start(config: dict, method: str) -> int:
 
 
 def baseline_method() -> str:
-    """The from-scratch baseline (TD3): its runs are the expert-training runs."""
+    """The from-scratch baseline (TD3): its own runs (td3_baseline), to the warm-start runs' length."""
     (name,) = [name for name, method in methods.registry().items() if method.from_scratch]
     return name
 
 
 def runs_baseline(config: dict, env: str) -> bool:
-    """True when the env runs the from-scratch baseline (it needs a TD3 expert run)."""
+    """True when the env runs the from-scratch baseline (the study runs it on the envs with a TD3 expert)."""
     return baseline_method() in env_methods(config, env) and not is_scripted(config, env)
 
 
@@ -251,7 +251,7 @@ def warmstart_runs(config: dict) -> list[RunKey]:
 
 
 def baseline_runs(config: dict) -> list[RunKey]:
-    """The TD3-from-scratch baseline's runs (the expert-training runs of the configured seeds)."""
+    """The TD3-from-scratch baseline's runs (td3_baseline, the configured seeds)."""
     return [RunKey.baseline(env, seed) for env in config["envs"] if runs_baseline(config, env)
             for seed in method_seeds(config, baseline_method())]
 

@@ -77,6 +77,12 @@ def risk_window_start(steps: np.ndarray, policy_start: int) -> int:
 
 
 # --- one run ----------------------------------------------------------------------------------------------
+def outcomes(returns: np.ndarray, final_evaluations: int) -> dict[str, np.ndarray]:
+    """Max drop, max and final performance of runs' curves R[..., t] (run_metrics and the findings' pairs)."""
+    return {"max_drop": returns.min(axis=-1) - returns[..., 0], "max_performance": returns.max(axis=-1),
+            "final_performance": returns[..., -final_evaluations:].mean(axis=-1)}
+
+
 # Values of run_metrics a diverged run does not have (NaN): it ended before the protocol did.
 OUTCOMES = ("min_return", "max_return", "avg_return", "max_drop", "max_performance", "final_performance",
             "recovery_steps", "dip_area", "short_term_risk", "long_term_risk",
@@ -112,9 +118,7 @@ def run_metrics(run: pd.DataFrame, policy_start: int, final_evaluations: int) ->
         "min_return": returns.min(),
         "max_return": returns.max(),
         "avg_return": returns.mean(),
-        "max_drop": returns.min() - r0,
-        "max_performance": returns.max(),
-        "final_performance": returns[-final_evaluations:].mean(),
+        **{name: float(value) for name, value in outcomes(returns, final_evaluations).items()},
         "recovery_steps": recovery,
         "recovered": recovered,
         "dip_area": float(np.maximum(0.0, r0 - returns[policy]).mean()) if policy.any() else float("nan"),

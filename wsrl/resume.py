@@ -32,7 +32,7 @@ import signal
 import socket
 from pathlib import Path
 
-from wsrl.io import CheckpointError, load_torch, save_torch, writing
+from wsrl.io import CheckpointError, load_torch, process_alive, save_torch
 
 RESUME_DIR = ".resume"
 LOCK = "owner.json"
@@ -57,12 +57,20 @@ def stop_requested() -> bool:
 
 
 def _process_start(pid: int) -> str | None:
-    """The start time of a live process (field 22 of /proc/<pid>/stat), None when it does not exist."""
+    """The start time of a process (field 22 of /proc/<pid>/stat): None without one, or without /proc."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return None
     return stat.rsplit(")", 1)[1].split()[19]
+
+
+def _owner_alive(owner: dict) -> bool:
+    """Is the lock's process alive on this host? Its start time tells a reused PID apart (where /proc exists)."""
+    started = _process_start(owner["pid"])
+    if started is not None and owner.get("started") is not None:
+        return started == owner["started"]
+    return process_alive(owner["pid"])
 
 
 def _flat(settings, prefix="") -> dict:
@@ -71,11 +79,15 @@ def _flat(settings, prefix="") -> dict:
     return {prefix.rstrip("."): settings}
 
 
+_ABSENT = "(absent)"
+
+
 def differences(saved: dict, current: dict) -> list[str]:
-    """The keys whose values differ between two nested settings dicts, as 'key: saved -> current'."""
+    """The keys whose values differ between two nested settings dicts, as 'key: saved -> current'
+    (a key that one side lacks differs, whatever the other holds)."""
     a, b = _flat(saved), _flat(current)
-    return [f"{key}: {a.get(key, '(absent)')!r} -> {b.get(key, '(absent)')!r}"
-            for key in sorted(set(a) | set(b)) if a.get(key) != b.get(key)]
+    return [f"{key}: {a.get(key, _ABSENT)!r} -> {b.get(key, _ABSENT)!r}" for key in sorted(set(a) | set(b))
+            if key not in a or key not in b or a[key] != b[key]]
 
 
 class Resume:
@@ -116,27 +128,41 @@ class Resume:
 
     # --- the owner lock ----------------------------------------------------------------------------
     def _acquire(self) -> None:
+        """Take the owner lock: created exclusively; a stale one (a dead process's) is replaced."""
         lock = self.directory / LOCK
         me = {"host": socket.gethostname(), "pid": os.getpid(), "started": _process_start(os.getpid())}
-        if lock.exists():
-            try:
-                owner = json.loads(lock.read_text())
-            except (OSError, ValueError):
-                owner = None  # a lock cut short by a kill: nobody holds it
-            if owner and (owner.get("host"), owner.get("pid")) != (me["host"], me["pid"]):
-                if owner["host"] == me["host"]:
-                    if _process_start(owner["pid"]) == owner.get("started"):
-                        raise CheckpointError(
-                            f"{self.label}: the resume state in {self.directory} is held by a live process (PID "
-                            f"{owner['pid']} on this host): another run of this job is going on; wait for it to end "
-                            f"or stop it (kill {owner['pid']})")
-                else:
-                    print(f"[{self.label}] taking over the resume state in {self.directory} from host "
-                          f"{owner['host']} (PID {owner['pid']}), whose process cannot be checked from here",
-                          flush=True)
         self.directory.mkdir(parents=True, exist_ok=True)
-        with writing(lock) as tmp:
-            tmp.write_text(json.dumps(me))
+        for _ in range(2):
+            try:
+                descriptor = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                self._check_owner(lock, me)
+                lock.unlink(missing_ok=True)  # stale: take it over
+                continue
+            with os.fdopen(descriptor, "w") as out:
+                out.write(json.dumps(me))
+            return
+        raise CheckpointError(f"{self.label}: another process took the resume lock {lock} at the same time; "
+                              f"rerun the job")
+
+    def _check_owner(self, lock: Path, me: dict) -> None:
+        """Refuse when a live process of this host holds the lock; say so when one of another host did."""
+        try:
+            owner = json.loads(lock.read_text())
+        except (OSError, ValueError):
+            return  # a lock cut short by a kill: nobody holds it
+        if (owner.get("host"), owner.get("pid")) == (me["host"], me["pid"]):
+            return
+        if owner.get("host") == me["host"]:
+            if _owner_alive(owner):
+                raise CheckpointError(
+                    f"{self.label}: the resume state in {self.directory} is held by a live process (PID "
+                    f"{owner['pid']} on this host): another run of this job is going on; wait for it to end "
+                    f"or stop it (kill {owner['pid']})")
+        else:
+            print(f"[{self.label}] taking over the resume state in {self.directory} from host "
+                  f"{owner.get('host')} (PID {owner.get('pid')}), whose process cannot be checked from here",
+                  flush=True)
 
     def _discard(self, why: str | None = None) -> None:
         """Remove the saved state (keeping the lock), saying why when it was one to continue from."""
@@ -157,22 +183,24 @@ class Resume:
             return "it was saved by an older wsrl, without the run's identity and inputs"
         if state["identity"] != self.identity:
             return "it is another run's (" + "; ".join(differences(state["identity"], self.identity)) + ")"
+        if state["inputs"] != self.inputs:
+            changed = sorted(set(state["inputs"]) ^ set(self.inputs)
+                             | {p for p in set(state["inputs"]) & set(self.inputs)
+                                if state["inputs"][p] != self.inputs[p]})
+            return f"its inputs changed since it was saved ({', '.join(changed)})"
         if state["settings"] != self.settings:
             saved, current = _flat(state["settings"]), _flat(self.settings)
-            changed = {key for key in set(saved) | set(current) if saved.get(key) != current.get(key)}
-            longer = all(key in self.extendable and isinstance(saved.get(key), int)
-                         and isinstance(current.get(key), int) and current[key] >= saved[key] for key in changed)
+            changed = {key for key in set(saved) | set(current)
+                       if key not in saved or key not in current or saved[key] != current[key]}
+            longer = bool(changed) and all(
+                key in self.extendable and isinstance(saved.get(key), int) and isinstance(current.get(key), int)
+                and current[key] >= saved[key] for key in changed)
             if not longer:
                 return "it was saved with other settings (" + "; ".join(differences(state["settings"],
                                                                                     self.settings)) + ")"
             print(f"[{self.label}] continuing the resume state in {self.directory} with "
                   + ", ".join(f"{key} raised from {saved[key]} to {current[key]}" for key in sorted(changed)),
                   flush=True)
-        if state["inputs"] != self.inputs:
-            changed = sorted(set(state["inputs"]) ^ set(self.inputs)
-                             | {p for p in set(state["inputs"]) & set(self.inputs)
-                                if state["inputs"][p] != self.inputs[p]})
-            return f"its inputs changed since it was saved ({', '.join(changed)})"
         return None
 
     # --- saving ------------------------------------------------------------------------------------

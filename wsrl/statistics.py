@@ -58,8 +58,8 @@ class Estimates:
         if expected not in ("<", ">"):
             raise ValueError(f"expected is '>' or '<', not {expected!r}")
         point = self.point[i]
-        if self.n < 2 or not np.isfinite(point):
-            return float("nan")
+        if self.n < 2 or not np.isfinite(point) or not (np.isfinite(self.low[i]) and np.isfinite(self.high[i])):
+            return float("nan")  # no interval, no test (e.g. BCa with an undefined resample)
         sign = 1.0 if expected == ">" else -1.0  # test sign * (value - threshold) > 0
         if self.method == STUDENT_T:
             se = self.se[i]
@@ -122,13 +122,14 @@ class Intervals:
         values = np.asarray(statistic(leave_one_out), dtype=np.float64).reshape(point.size, n)
         finite = np.isfinite(values)
         degenerate = (~finite).sum(axis=1)
-        # An undefined leave-one-out value (a ratio's 0/0) is left out (and counted): the jackknife runs on
-        # the m defined ones, with m - 1 degrees of freedom; fewer than 2 give no interval.
+        # An undefined leave-one-out value (a ratio's 0/0) is left out (and counted): the jackknife's sum of
+        # squares over the n leave-one-outs is estimated from the m defined ones, (n - 1)/n * (n/m) * sum_m,
+        # with m - 1 degrees of freedom; fewer than 2 give no interval.
         m = finite.sum(axis=1)
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = np.where(finite, values, 0.0).sum(axis=1) / m
             squares = np.where(finite, (values - mean[:, None]) ** 2, 0.0).sum(axis=1)
-            se = np.where(m >= 2, np.sqrt((m - 1) / m * squares), np.nan)
+            se = np.where(m >= 2, np.sqrt((n - 1) / m * squares), np.nan)
         half = scipy.stats.t.ppf(0.5 + self.confidence / 2.0, df=np.maximum(m - 1, 1)) * se
         return Estimates(point, point - half, point + half, n, self.method, se, None, degenerate)
 

@@ -130,6 +130,7 @@ PAPER_COMPARISON = {
     "paper_row": "string",  # the row of the paper's Table I it comes from
     "study_value": "float64", "ci_low": "float64", "ci_high": "float64",
     "n_seeds": "int64",
+    "n_diverged": "int64",  # runs of the group that diverged (its values are over the steps every seed has)
     "paper_in_interval": "bool",
     "paper_steps": "int64",  # the paper's run length (1M)
     "study_steps": "int64",  # the config's phases.total_steps

@@ -23,7 +23,7 @@ from wsrl import grid
 from wsrl.claims import CLAIMS, Finding, Group, Thresholds, panel_findings
 from wsrl.io import load_parquet, save_parquet, save_text
 from wsrl.metrics import GroupCurves
-from wsrl.stages.common import record_config
+from wsrl.stages.common import StageError, record_config
 from wsrl.statistics import Intervals
 from wsrl.tables import FINDINGS, typed_frame
 
@@ -98,6 +98,10 @@ def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | Non
             if not per_seed.empty:
                 table = per_seed.pivot_table(index="seed", columns="critic", values="percentile", aggfunc="mean")
                 differences = (table["Q_NL"] - table["Q_beta"]).to_numpy(dtype=np.float64)
+                if not np.isfinite(differences).all():  # the diagnose stage writes both critics of every seed
+                    raise StageError(f"diagnostics table q_percentiles lacks a critic for seed(s) "
+                                     f"{table.index[~np.isfinite(differences)].tolist()} of {env} {level} "
+                                     f"{source}; rebuild it")
         for finding in panel_findings(panel_groups(here, config), differences, thresholds, intervals,
                                       statistics["min_seeds"], statistics["resamples"], f"{env}|{level}|{source}"):
             rows.append(_row(finding, panel, statistics["method"]))
@@ -126,13 +130,17 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
              f"Each line tests one sentence of the paper on this study's runs. The value comes with its "
              f"{s['confidence']:.0%} interval over seeds ({s['method']}: README \"Statistics\"); a verdict is "
              f"**supported** when a one-sided test on the paper's side of the rule's threshold rejects at level "
-             f"{level:.3g} (for a single test: the interval lies wholly on the paper's side), **contradicted** when "
+             f"{level:.3g} (for a single test with student_t or percentile: the interval lies wholly on the paper's "
+             f"side), **contradicted** when "
              f"the test on the other side does, **inconclusive** otherwise or with fewer than {s['min_seeds']} "
-             "seeds. `family` counts the tests a claim makes at once (its α): \"for some α\" is Holm-corrected "
-             "over them, and `p` is the adjusted p-value on the paper's side. `coverage` is the share of "
-             "simulated studies with a known answer in which an interval of this method and seed count covered "
-             "the truth (benchmarks/interval_coverage.py; \"–\": not measured). A run that diverged is no "
-             "evidence: it is left out and counted (`diverged`).", "", "## The claims", ""]
+             "seeds. `family` counts the tests a claim makes at once (its α): \"for some α\" (c) is Holm-corrected "
+             "on the paper's side, \"for every α\" (e) on the other side (its adjusted p is in the notes); `p` "
+             "is the p-value on the paper's side, Holm-adjusted where that side is corrected. With the bootstrap "
+             "methods the tests are the percentile test's (the share of resamples beyond the threshold), so "
+             "with `basic` or `BCa` a verdict may differ from what the printed interval suggests. `coverage` is "
+             "the share of simulated studies with a known answer in which an interval of this method and seed "
+             "count covered the truth (benchmarks/interval_coverage.py; \"–\": not measured). A run that "
+             "diverged is no evidence: it is left out and counted (`diverged`).", "", "## The claims", ""]
     for claim_id, claim in CLAIMS.items():
         lines.append(f"* **{claim_id}: {claim.statement}.** Paper: {claim.quote}. Rule: {claim.rule.format(**values)}.")
     lines += ["", "## Findings", "",

@@ -47,7 +47,8 @@ def comparison(summary: pd.DataFrame, paper: pd.DataFrame, study_steps: int) -> 
             rows.append({"env": p.env, "paper_env": p.paper_env, "expert_level": p.expert_level, "source": s["source"],
                          "method": p.method, "alpha": p.alpha, "metric": p.metric, "paper_value": p.value,
                          "paper_row": p.paper_row, "study_value": study, "ci_low": low, "ci_high": high,
-                         "n_seeds": s["n_seeds"], "paper_in_interval": bool(low <= p.value <= high),
+                         "n_seeds": s["n_seeds"], "n_diverged": s["n_diverged"],
+                         "paper_in_interval": bool(low <= p.value <= high),
                          "paper_steps": p.paper_steps, "study_steps": study_steps,
                          "budgets_differ": p.paper_steps != study_steps})
     return typed_frame(rows, PAPER_COMPARISON)
@@ -62,8 +63,9 @@ def markdown(table: pd.DataFrame, confidence: float, method: str) -> str:
              f"Each paper value (Table I, its row) beside the study's value and its {confidence:.0%} interval over "
              f"seeds ({method}); \"in interval\" says whether the paper's value lies in it. † marks rows whose step "
              "budgets differ: the paper's runs last 1M steps, and a shorter run has seen less of its recovery, so "
-             "its Max, Avg and risk values are not the paper's quantity. The paper ran HalfCheetah-v3 (mujoco-py), "
-             "the study HalfCheetah-v5.", "",
+             "its Max, Avg and risk values are not the paper's quantity. A row with diverged runs (seeds "
+             "`k diverged`) summarises the steps every seed has (README \"Outputs\"). The paper ran HalfCheetah-v3 "
+             "(mujoco-py), the study HalfCheetah-v5.", "",
              "| env | expert | source | method | α | metric | paper (row) | study [interval] | seeds | in interval "
              "| budgets (paper / study) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -72,7 +74,8 @@ def markdown(table: pd.DataFrame, confidence: float, method: str) -> str:
         mark = " †" if r.budgets_differ else ""
         lines.append(f"| {r.env} | {r.expert_level} | {r.source} | {r.method} | {alpha} | {LABELS[r.metric]} | "
                      f"{_number(r.paper_value)} ({r.paper_row}) | {_number(r.study_value)} [{_number(r.ci_low)}, "
-                     f"{_number(r.ci_high)}] | {r.n_seeds} | {'yes' if r.paper_in_interval else 'no'} | "
+                     f"{_number(r.ci_high)}] | {r.n_seeds}{f' ({r.n_diverged} diverged)' if r.n_diverged else ''} | "
+                     f"{'yes' if r.paper_in_interval else 'no'} | "
                      f"{r.paper_steps:,} / {r.study_steps:,}{mark} |")
     if table.empty:
         lines.append("| (the study has none of Table I's env × level × method × α) |" + " |" * 10)
