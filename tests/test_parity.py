@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
 from benchmarks.td3_update import ACT, HIDDEN, OBS, ReferenceTD3
@@ -66,3 +67,56 @@ def test_project_update_matches_the_reference_update():
     fresh = ReferenceTD3(seed=0)
     assert not torch.allclose(ref.qf1.fc2.weight, fresh.qf1.fc2.weight)
     assert not torch.allclose(ref.actor.fc2.weight, fresh.actor.fc2.weight)
+
+
+# --- the hand-derived update against autograd's, every method ---------------------------------------
+def _method_agents(name: str | None):
+    """Two identical agents of `name` (None: plain TD3): one running the update by hand, one by autograd."""
+    import copy
+
+    from benchmarks.td3_update import ActorLike, default_config
+    from wsrl import methods
+
+    hp = TD3Config((HIDDEN, HIDDEN), 64, 3e-4, 3e-4, 0.99, 0.005, 0.2, 0.5, 2, 0.1, 1000, 0)
+
+    def make():
+        if name is None:
+            return TD3(SPEC, hp, "cpu", 0)
+        options = {k: v for k, v in default_config()["methods"][name].items() if k not in ("alphas", "seeds")}
+        alpha = default_config()["methods"][name].get("alphas", [None])[0]
+        agent = methods.get(name).agent(SPEC, hp, "cpu", 0, alpha=alpha, options=options)
+        behaviour = ActorLike(SPEC).state_dict() if name == "perturbation" else copy.deepcopy(agent.actor.state_dict())
+        agent.load_actor(behaviour)
+        return agent
+
+    fast, eager = make(), make()
+    eager.load_state_dict(fast.state_dict())
+    eager.eager = True
+    return fast, eager
+
+
+def _off_policy_methods() -> list[str | None]:
+    from wsrl import methods
+
+    return [None] + [name for name, m in methods.registry().items()
+                     if m.agent is not None and not m.from_scratch and m.runner is None]
+
+
+@pytest.mark.parametrize("name", _off_policy_methods(), ids=lambda n: n or "td3")
+def test_the_hand_derived_update_matches_autograds_for_every_method(name):
+    """100 updates on identical batches, side by side: after every one, each parameter (actor, critic, their
+    targets) within 1e-6 of the autograd update's, relative to its norm (most are bit-identical)."""
+    fast, eager = _method_agents(name)
+    data = torch.Generator().manual_seed(11)
+    for update in range(100):
+        batch = Batch(torch.randn(64, OBS, generator=data), torch.rand(64, ACT, generator=data) * 2 - 1,
+                      torch.randn(64, generator=data), torch.randn(64, OBS, generator=data),
+                      (torch.rand(64, generator=data) > 0.1).float())
+        fast.update(batch, update_policy=True)
+        eager.update(batch, update_policy=True)
+        for module in ("actor", "critic", "actor_target", "critic_target"):
+            for (key, mine), theirs in zip(getattr(fast, module).state_dict().items(),
+                                           getattr(eager, module).state_dict().values()):
+                relative = float((mine - theirs).norm() / theirs.norm().clamp_min(1e-30))
+                assert relative <= 1e-6, (name, update, module, key, relative)
+    assert float(fast.log.pop()["critic_loss"]) == pytest.approx(float(eager.log.pop()["critic_loss"]), rel=1e-6)

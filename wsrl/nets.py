@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import torch
 from torch import nn
@@ -13,12 +14,22 @@ def mlp(sizes: list[int]) -> nn.Sequential:
     for i, (fan_in, fan_out) in enumerate(zip(sizes[:-1], sizes[1:])):
         layers.append(nn.Linear(fan_in, fan_out))
         if i < len(sizes) - 2:
-            layers.append(nn.ReLU())
+            layers.append(nn.ReLU(inplace=True))  # (its input, a Linear output, is needed by nothing else)
     return nn.Sequential(*layers)
 
 
+class ActorTape(NamedTuple):
+    """What the actor's backward pass needs from its forward pass: each linear layer's input, tanh's output."""
+
+    inputs: list[torch.Tensor]
+    tanh: torch.Tensor
+
+
 class Actor(nn.Module):
-    """Deterministic policy a = center + scale * tanh(MLP(s)); for symmetric ranges, max_action * tanh."""
+    """Deterministic policy a = center + scale * tanh(MLP(s)); for symmetric ranges, max_action * tanh.
+
+    `forward` is autograd's; `forward_taped` and `backward_taped` are the same computation with the
+    backward pass derived by hand (the update's hot path: no graph, the same ops as autograd runs)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], action_low, action_high):
         super().__init__()
@@ -30,6 +41,34 @@ class Actor(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.center + self.scale * torch.tanh(self.net(obs))
+
+    def linears(self) -> list[nn.Linear]:
+        return [m for m in self.net if isinstance(m, nn.Linear)]
+
+    @torch.no_grad()
+    def forward_taped(self, obs: torch.Tensor) -> tuple[torch.Tensor, ActorTape]:
+        """a = π(s) (as `forward`), and the tape `backward_taped` needs."""
+        layers, inputs, x = self.linears(), [], obs
+        for i, layer in enumerate(layers):
+            inputs.append(x)
+            x = torch.addmm(layer.bias, x, layer.weight.t())
+            if i < len(layers) - 1:
+                x = torch.relu_(x)  # in place: without a graph the pre-activation is not needed again
+        u = torch.tanh(x)
+        return self.center + self.scale * u, ActorTape(inputs, u)
+
+    @torch.no_grad()
+    def backward_taped(self, tape: ActorTape, grad_action: torch.Tensor) -> None:
+        """Write into each parameter's .grad the gradient of a loss whose gradient at a = π(s) is grad_action:
+        tanh' = 1 - u², then per linear layer y = x Wᵀ + b: dW = dyᵀ x, db = Σ dy, dx = dy W, ReLU' = [x > 0]."""
+        grad = torch.ops.aten.tanh_backward(grad_action * self.scale, tape.tanh)
+        layers = self.linears()
+        for i in reversed(range(len(layers))):
+            layer, x = layers[i], tape.inputs[i]
+            layer.weight.grad = torch.mm(grad.t(), x)
+            layer.bias.grad = grad.sum(0)
+            if i > 0:
+                grad = torch.ops.aten.threshold_backward(torch.mm(grad, layer.weight), x, 0)
 
 
 class TwinCritic(nn.Module):
@@ -57,8 +96,50 @@ class TwinCritic(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             x = torch.baddbmm(b, x.expand(2, *x.shape[-2:]), w) if i == 0 else torch.baddbmm(b, x, w)
             if i < last:
-                x = torch.relu(x)
+                x = torch.relu(x) if torch.is_grad_enabled() else torch.relu_(x)  # (no graph: in place)
         return x.squeeze(-1)
+
+    @torch.no_grad()
+    def forward_taped(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """Both critics on x = concat(s, a) [batch, in] (as `forward`): [2, batch], and each layer's input."""
+        inputs, last = [], len(self.weights) - 1
+        h = x.expand(2, *x.shape[-2:])
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            inputs.append(h)  # (each layer's input is its own tensor: the ReLU below runs in place)
+            h = torch.baddbmm(b, h, w)
+            if i < last:
+                h = torch.relu_(h)
+        return h.squeeze(-1), inputs
+
+    @torch.no_grad()
+    def backward_taped(self, inputs: list[torch.Tensor], grad_q: torch.Tensor) -> None:
+        """Write into each parameter's .grad the gradient of a loss whose gradient at the critics' outputs is
+        grad_q [2, batch]: per layer y = x W + b, dW = xᵀ dy, db = Σ dy, dx = dy Wᵀ, ReLU' = [x > 0]."""
+        grad = grad_q.unsqueeze(-1)
+        for i in reversed(range(len(self.weights))):
+            w, x = self.weights[i], inputs[i]
+            w.grad = torch.bmm(x.transpose(1, 2), grad)
+            self.biases[i].grad = grad.sum(1, keepdim=True)
+            if i > 0:
+                grad = torch.ops.aten.threshold_backward(torch.bmm(grad, w.transpose(1, 2)), x, 0)
+
+    @torch.no_grad()
+    def q1_input_gradient(self, obs: torch.Tensor, act: torch.Tensor, grad_q: torch.Tensor
+                          ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(Q1(s, a) [batch], ∂/∂a of Σ grad_q · Q1(s, a) [batch, act_dim]), by hand (autograd's ops, no graph)."""
+        x = torch.cat([obs, act], dim=-1)
+        inputs, last = [], len(self.weights) - 1
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            inputs.append(x)
+            x = torch.addmm(b[0], x, w[0])
+            if i < last:
+                x = torch.relu_(x)
+        grad = grad_q.unsqueeze(-1)
+        for i in reversed(range(len(self.weights))):
+            grad = torch.mm(grad, self.weights[i][0].t())
+            if i > 0:
+                grad = torch.ops.aten.threshold_backward(grad, inputs[i], 0)
+        return x.squeeze(-1), grad[:, obs.shape[-1]:]
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         """Critic 1 only: [batch] (any leading batch shape)."""

@@ -3,12 +3,22 @@
 Hyperparameters are the protocol's (README "The protocol"), read from config. A warm-start
 method subclasses `TD3` and overrides only what it changes:
   * `td_target(batch)`        the critic's regression target (critic-side methods);
-  * `actor_backward(batch)`   the gradient written into the actor's parameters;
+  * `actor_loss(batch, a, q1)` the actor's loss as a function of its action a = π(s) and Q1(s, a);
+  * `action_gradient(batch, a, q1, g_q)`  or directly the loss's gradient at a (a direction in
+                              action space, e.g. PQD), given TD3's own g_Q = ∂(-mean Q1(s, a))/∂a;
+  * `actor_backward(batch)`   what happens to the actor's parameter gradients (e.g. clipping);
   * `make_actor()`            the policy network, when it is not a plain MLP;
   * `actor_lr`                the actor's learning rate;
   * `load_actor(state)`       how the behavioural policy enters the agent (e.g. a frozen copy);
   * `current_alpha()`         the α in effect, logged with every evaluation (e.g. a schedule).
 Everything else (sampling, the delayed update, target networks, logging) is shared.
+
+The update runs without autograd's graph where it can (the study's hot path): the critic's and
+the MLP actor's backward passes are derived by hand in wsrl.nets (the same ops autograd runs), and
+a method's actor loss is differentiated by autograd only over the action and Q1 values of the
+batch (tiny tensors), its Q1 slope coming from the hand-derived pass. An actor that is not a plain
+MLP (perturbation's) is back-propagated by autograd. `eager = True` runs the update as it was,
+every gradient by autograd (the parity tests' baseline, benchmarks/td3_update.py's row).
 """
 
 from __future__ import annotations
@@ -81,6 +91,27 @@ class RunningMeans:
         return means
 
 
+def adam_step(optimizer: torch.optim.Adam) -> None:
+    """`optimizer.step()` of a fused Adam, without torch.optim's per-step Python bookkeeping: the same kernel
+    (torch._fused_adam_) on the same state, ~0.3 ms less per call on this CPU. The first step, which creates
+    the state, and a group with anything but plain Adam's options go through torch.optim."""
+    (group,) = optimizer.param_groups
+    params = [p for p in group["params"] if p.grad is not None]
+    states = [optimizer.state.get(p) for p in params]
+    plain = not (group["amsgrad"] or group["weight_decay"] or group["maximize"]
+                 or group.get("decoupled_weight_decay")) and group["fused"]
+    if not params or not all(states) or not plain:
+        optimizer.step()
+        return
+    steps = [s["step"] for s in states]
+    torch._foreach_add_(steps, 1)
+    beta1, beta2 = group["betas"]
+    torch._fused_adam_(params, [p.grad for p in params], [s["exp_avg"] for s in states],
+                       [s["exp_avg_sq"] for s in states], [], steps, amsgrad=False, lr=group["lr"], beta1=beta1,
+                       beta2=beta2, weight_decay=0.0, eps=group["eps"], maximize=False, grad_scale=None,
+                       found_inf=None)
+
+
 def soft_update(target: torch.nn.Module, source: torch.nn.Module, tau: float) -> None:
     """target <- (1 - tau) target + tau source, for all parameters in one fused call."""
     with torch.no_grad():
@@ -115,6 +146,7 @@ class TD3:
         self.action_scale = (self.action_high - self.action_low) / 2
         self.critic_updates = 0
         self.log = RunningMeans()
+        self.eager = False  # True: every gradient by autograd (the update as it was; parity and benchmark)
 
     # --- hooks a method may override -----------------------------------------------------------
     def make_actor(self) -> torch.nn.Module:
@@ -137,10 +169,55 @@ class TD3:
         q_next = self.critic_target(batch.next_obs, self.target_action(batch.next_obs)).min(dim=0).values
         return batch.reward + self.hp.discount * batch.not_done * q_next
 
+    def actor_loss(self, batch: Batch, action: torch.Tensor, q1: torch.Tensor) -> torch.Tensor:
+        """TD3's actor loss: -mean Q1(s, π(s)) (q1 = Q1(s, action) per sample)."""
+        return -q1.mean()
+
+    def action_gradient(self, batch: Batch, action: torch.Tensor, q1: torch.Tensor, g_q: torch.Tensor
+                        ) -> torch.Tensor:
+        """∂ actor_loss / ∂a at a = π(s), per sample [B, act_dim]; q1 = Q1(s, a), g_q = ∂(-mean Q1(s, a))/∂a.
+
+        By the chain rule through q1 = Q1(s, a): ∂L/∂a = ∂L/∂a|explicit + the back-propagation of ∂L/∂q1
+        through Q1 (by hand); autograd differentiates the loss over the batch's actions and Q1 values only."""
+        if type(self).actor_loss is TD3.actor_loss:
+            return g_q  # TD3's own loss: the Q1 slope itself
+        with torch.enable_grad():
+            a, q = action.detach().requires_grad_(True), q1.detach().requires_grad_(True)
+            explicit, per_q = torch.autograd.grad(self.actor_loss(batch, a, q), (a, q), allow_unused=True)
+        slope = self.critic.q1_input_gradient(batch.obs, action, per_q)[1] if per_q is not None else 0
+        return slope if explicit is None else explicit + slope
+
     def actor_backward(self, batch: Batch) -> None:
-        """TD3's actor loss, -mean Q1(s, π(s)); gradients go to the actor's parameters only."""
-        loss = -self.critic.q1(batch.obs, self.actor(batch.obs)).mean()
-        loss.backward(inputs=self.actor_params)
+        """The actor loss's gradient, written into the actor's parameters (.grad): a = π(s), g_Q by hand,
+        the method's gradient in action space, back through π (by hand for the MLP actor)."""
+        if self.eager:
+            return self._eager_actor_backward(batch)
+        if isinstance(self.actor, Actor):
+            action, tape = self.actor.forward_taped(batch.obs)
+        else:  # another network: autograd records it
+            action, tape = self.actor(batch.obs), None
+        with torch.no_grad():
+            q1, g_q = self.critic.q1_input_gradient(batch.obs, action.detach(), self._minus_mean(batch.obs.shape[0]))
+            grad = self.action_gradient(batch, action.detach(), q1, g_q)
+        if tape is None:
+            action.backward(grad, inputs=self.actor_params)
+        else:
+            self.actor.backward_taped(tape, grad)
+
+    def _eager_actor_backward(self, batch: Batch) -> None:
+        """The same gradient by autograd through π and Q1 (as the update was before its backward went by hand)."""
+        action = self.actor(batch.obs)
+        if type(self).action_gradient is TD3.action_gradient:  # a loss
+            self.actor_loss(batch, action, self.critic.q1(batch.obs, action)).backward(inputs=self.actor_params)
+            return
+        a = action.detach().requires_grad_(True)  # a direction in action space
+        q1 = self.critic.q1(batch.obs, a)
+        (g_q,) = torch.autograd.grad(-q1.mean(), a)
+        action.backward(self.action_gradient(batch, a.detach(), q1.detach(), g_q), inputs=self.actor_params)
+
+    def _minus_mean(self, n: int) -> torch.Tensor:
+        """∂(-mean q)/∂q_i = -1/n, as autograd's mean backward computes it."""
+        return torch.full((n,), -1.0 / n, device=self.device)
 
     def current_alpha(self) -> float:
         """The α in effect (NaN for methods without one); logged with every evaluation."""
@@ -148,10 +225,23 @@ class TD3:
 
     # --- the update -------------------------------------------------------------------------------
     def update_critic(self, batch: Batch) -> None:
+        """MSE(Q1, y) + MSE(Q2, y), its gradient by hand: ∂/∂Q_i = 2 (Q_i - y) / B."""
+        if self.eager:
+            return self._eager_update_critic(batch)
+        with torch.no_grad():
+            target = self.td_target(batch)
+            q, tape = self.critic.forward_taped(torch.cat([batch.obs, batch.action], dim=-1))  # [2, B]
+            error = q - target
+            loss = error.square().mean(dim=1).sum()
+            self.critic.backward_taped(tape, 2 * error * (1.0 / error.shape[1]))
+        adam_step(self.critic_opt)
+        self.log.add("critic_loss", loss)
+
+    def _eager_update_critic(self, batch: Batch) -> None:
         with torch.no_grad():
             target = self.td_target(batch)
         q = self.critic(batch.obs, batch.action)  # [2, B]
-        loss = (q - target).square().mean(dim=1).sum()  # MSE(Q1, y) + MSE(Q2, y)
+        loss = (q - target).square().mean(dim=1).sum()
         self.critic_opt.zero_grad(set_to_none=True)
         loss.backward()
         self.critic_opt.step()
@@ -162,7 +252,7 @@ class TD3:
         self.actor_backward(batch)
         grads = [p.grad for p in self.actor_params]
         self.log.add("actor_grad_norm", torch.nn.utils.get_total_norm(grads))
-        self.actor_opt.step()
+        self.actor_opt.step() if self.eager else adam_step(self.actor_opt)
 
     def update(self, batch: Batch, update_policy: bool) -> None:
         """One gradient step: the critic always; actor and targets every `policy_delay` steps.

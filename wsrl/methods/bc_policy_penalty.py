@@ -3,7 +3,7 @@
     α · (−mean Q1(s, π(s))) + (1 − α) · MSE(π(s), a_buffer)
 
 so α = 1 is TD3's actor loss and α = 0 behaviour cloning on the buffer. Changes relative to
-TD3: `actor_backward` only.
+TD3: `actor_loss` only.
 """
 
 from wsrl.methods import ACTOR, Method
@@ -15,12 +15,9 @@ class BCPolicyPenalty(TD3):
         """The α weighing the two terms (constant here; CCL-BC schedules it)."""
         return self.alpha
 
-    def actor_backward(self, batch):
+    def actor_loss(self, batch, action, q1):
         alpha = self.penalty_alpha(batch)
-        action = self.actor(batch.obs)
-        q1 = self.critic.q1(batch.obs, action)
-        loss = alpha * -q1.mean() + (1 - alpha) * (action - batch.action).square().mean()
-        loss.backward(inputs=self.actor_params)
+        return alpha * -q1.mean() + (1 - alpha) * (action - batch.action).square().mean()
 
 
 METHOD = Method(

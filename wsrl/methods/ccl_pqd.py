@@ -9,7 +9,7 @@ In action space, per sample, with both vectors gradients of losses to minimise:
 and the gradient back-propagated through π is (eq. 12)
     (1 - α) g⊥ + α g_Q
 so α = 1 is exactly TD3's actor gradient, and g⊥ never opposes the Q ascent.
-Changes relative to TD3: `actor_backward` only (plus the α schedule).
+Changes relative to TD3: `action_gradient` only (plus the α schedule).
 """
 
 import torch
@@ -29,13 +29,10 @@ def pqd_direction(g_d: torch.Tensor, g_q: torch.Tensor, alpha) -> torch.Tensor:
 
 
 class CCLPQD(ConfidenceSchedule, TD3):
-    def actor_backward(self, batch):
+    def action_gradient(self, batch, action, q1, g_q):
         self.refresh_alpha(batch)
-        action = self.actor(batch.obs)
-        a = action.detach().requires_grad_(True)
-        (g_q,) = torch.autograd.grad(-self.critic.q1(batch.obs, a).mean(), a)
-        g_d = 2 * (a.detach() - batch.action) / a.numel()  # ∂/∂a of MSE(a, a_buffer)
-        action.backward(pqd_direction(g_d, g_q, self.scheduled), inputs=self.actor_params)
+        g_d = 2 * (action - batch.action) / action.numel()  # ∂/∂a of MSE(a, a_buffer)
+        return pqd_direction(g_d, g_q, self.scheduled)
 
 
 METHOD = Method(

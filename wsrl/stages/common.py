@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import platform
 from pathlib import Path
 
@@ -23,8 +24,26 @@ class StageError(RuntimeError):
     """A stage could not do its job; the message says why."""
 
 
+# glibc's malloc: allocations of 128 KB and more come from mmap and go back to the system when freed,
+# so every 256-512 KB tensor of the update page-faults its memory anew (measured ~15% of an update).
+M_TRIM_THRESHOLD, M_TOP_PAD, M_MMAP_THRESHOLD = -1, -2, -3  # mallopt parameters (malloc.h)
+KEEP_BYTES = 1 << 28
+
+
+def keep_freed_memory() -> bool:
+    """Let glibc keep freed memory for reuse (up to 256 MB) instead of unmapping it; False where there
+    is no glibc (the update is then as fast as its allocator lets it be)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+        return all(libc.mallopt(option, KEEP_BYTES) == 1 for option in (M_MMAP_THRESHOLD, M_TRIM_THRESHOLD,
+                                                                         M_TOP_PAD))
+    except (OSError, AttributeError):
+        return False
+
+
 def setup_torch(config: dict) -> torch.device:
     torch.set_num_threads(config["torch_threads"])
+    keep_freed_memory()
     device = torch.device(config["device"])
     if device.type == "cuda" and not torch.cuda.is_available():
         raise StageError(f"config.device is {config['device']!r} but CUDA is not available on this machine")
