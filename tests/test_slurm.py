@@ -67,13 +67,18 @@ KILLED = grid.RunKey("HalfCheetah-v5", "5", "bc", "ccl_pqd", "0.01", 0)
 
 
 def _job_of(run: grid.RunKey) -> str | None:
-    """The SLURM job id running `run` (the plugin puts the rule and wildcards in the job's comment)."""
-    listed = subprocess.run(["squeue", "-h", "-o", "%i %k"], capture_output=True, text=True).stdout
-    wanted = "_".join(map(str, run.fields.values()))
-    for line in listed.splitlines():
-        job, _, comment = line.partition(" ")
-        if comment.startswith("rule_warmstart_wildcards_") and comment.endswith(wanted):
-            return job
+    """The SLURM job id of the task running `run` (the local cluster's node is this machine: the stage's
+    process carries it in its environment, whether the job is an array task or not)."""
+    wanted = ["warmstart", "--method", run.method, "--alpha", run.alpha, "--seed", str(run.seed), "--level", run.level]
+    for proc in Path("/proc").iterdir():
+        try:
+            args = (proc / "cmdline").read_bytes().split(b"\0")
+            environ = dict(line.split(b"=", 1) for line in (proc / "environ").read_bytes().split(b"\0") if b"=" in line)
+        except OSError:
+            continue
+        text = [a.decode(errors="replace") for a in args]
+        if "wsrl" in text and all(w in text for w in wanted) and b"SLURM_JOB_ID" in environ:
+            return environ[b"SLURM_JOB_ID"].decode()
     return None
 
 
@@ -85,7 +90,7 @@ def local_build(slice_config, tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def slurm_build(cluster, slice_config, local_build, tmp_path_factory) -> tuple[Path, str, float]:
+def slurm_build(cluster, slice_config, local_build, tmp_path_factory) -> tuple[Path, str, float, str]:
     """The slice through profiles/slurm; one warm-start job is cancelled (scancel) while it runs."""
     workdir = tmp_path_factory.mktemp("slurm")
     env = {**os.environ, "WSRL_SLURM_PARTITION": "main", "WSRL_SLURM_ACCOUNT": "root"}
@@ -107,7 +112,7 @@ def slurm_build(cluster, slice_config, local_build, tmp_path_factory) -> tuple[P
     output, _ = build.communicate(timeout=1800)
     assert build.returncode == 0, output[-6000:]
     assert killed is not None, "the run finished before it could be cancelled"
-    return workdir, killed, time.perf_counter() - started
+    return workdir, killed, time.perf_counter() - started, output
 
 
 def _curves(workdir: Path) -> dict[str, pd.DataFrame]:
@@ -116,17 +121,20 @@ def _curves(workdir: Path) -> dict[str, pd.DataFrame]:
 
 
 def test_a_slurm_build_gives_the_local_builds_curves(slurm_build, local_build):
-    workdir, _, seconds = slurm_build
+    workdir, _, seconds, output = slurm_build
+    # the profile submits the warm-start runs (4 here) and pretrainings as job arrays: one sbatch per array
+    assert "Submitted array job" in output
+    submissions = output.count("Submitted array job") + output.count("has been submitted with SLURM jobid")
     mine, local = _curves(workdir), _curves(local_build)
     assert sorted(mine) == sorted(local) and len(mine) == 4
     for path, curve in mine.items():
         pd.testing.assert_frame_equal(curve, local[path], obj=path)
     pd.testing.assert_frame_equal(pd.read_parquet(workdir / RESULTS), pd.read_parquet(local_build / RESULTS))
-    print(f"SLURM build of the slice: {seconds:.0f} s")
+    print(f"SLURM build of the slice: {seconds:.0f} s, {submissions} sbatch submissions")
 
 
 def test_a_cancelled_slurm_job_is_retried_and_resumes(slurm_build):
-    workdir, killed, _ = slurm_build
+    workdir, killed, _, _ = slurm_build
     state = subprocess.run(["sacct", "-n", "-X", "-j", killed, "-o", "State"], capture_output=True, text=True)
     assert "FAILED" in state.stdout, state.stdout  # it stopped on SIGTERM with its state saved (exit code 3)
     log = (workdir / grid.LOGS / "warmstart" / "HalfCheetah-v5/5/bc/ccl_pqd/0.01/seed0.log").read_text()

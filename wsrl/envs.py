@@ -43,6 +43,45 @@ class FlattenGoal(gym.ObservationWrapper):
         return np.concatenate([observation["observation"], observation["desired_goal"]])
 
 
+def fast_fetch_observations(env: gym.Env) -> None:
+    """Replace a Fetch env's `generate_mujoco_observations` with the same computation on indices looked up
+    once: gymnasium-robotics looks every robot joint and site up by name (mj_name2id) at every step, ~40%
+    of a FetchPush step here. Observations and rewards stay bit-identical (tests/test_scripted.py)."""
+    import mujoco
+    from gymnasium_robotics.utils import rotations
+
+    fetch = env.unwrapped
+    model, utils = fetch.model, fetch._utils
+    joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+              for name in fetch._model_names.joint_names if name.startswith("robot")]
+    one_dof = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+    if not all(model.jnt_type[j] in one_dof for j in joints):
+        return  # another robot than the Fetch arm: keep the library's lookups
+    qpos_index, qvel_index = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
+    grip = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "robot0:grip")
+    target = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "object0") if fetch.has_object else -1
+    dt = fetch.n_substeps * model.opt.timestep
+
+    def generate_mujoco_observations():
+        data = fetch.data
+        grip_pos = data.site_xpos[grip]
+        grip_velp = utils.get_site_jacp(model, data, grip) @ data.qvel * dt
+        robot_qpos, robot_qvel = data.qpos[qpos_index], data.qvel[qvel_index]
+        if fetch.has_object:
+            object_pos = data.site_xpos[target]
+            object_rot = rotations.mat2euler(data.site_xmat[target].reshape(3, 3))
+            object_velp = utils.get_site_jacp(model, data, target) @ data.qvel * dt
+            object_velr = utils.get_site_jacr(model, data, target) @ data.qvel * dt
+            object_rel_pos = object_pos - grip_pos
+            object_velp -= grip_velp
+        else:
+            object_pos = object_rot = object_velp = object_velr = object_rel_pos = np.zeros(0)
+        return (grip_pos, object_pos, object_rel_pos, robot_qpos[-2:], object_rot, object_velp, object_velr,
+                grip_velp, robot_qvel[-2:] * dt)
+
+    fetch.generate_mujoco_observations = generate_mujoco_observations
+
+
 @dataclass(frozen=True)
 class EnvSpec:
     env_id: str
@@ -59,6 +98,7 @@ def make_env(env_id: str, max_episode_steps: int | None = None) -> gym.Env:
     if is_fetch(env_id):
         _register_robotics()
         env = gym.make(env_id, max_episode_steps=max_episode_steps or FETCH_EPISODE_STEPS)
+        fast_fetch_observations(env)
         return FlattenGoal(env)
     if max_episode_steps is None:
         return gym.make(env_id)
