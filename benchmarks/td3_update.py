@@ -1,6 +1,7 @@
 """Benchmark of the TD3 update, the hot path of the study (not a test: run it by hand).
 
     python benchmarks/td3_update.py                 # updates/s: reference vs project vs methods
+    python benchmarks/td3_update.py --before        # ... and every method's update by autograd, as it was
     python benchmarks/td3_update.py --mode train    # env steps/s of a train-expert run segment
     python benchmarks/td3_update.py --mode profile  # where the project's update spends its time
     python benchmarks/td3_update.py --mode check    # the divergence check's cost in the loop
@@ -8,7 +9,8 @@
 Mode `update` times, in one process with 1 torch thread and interleaved repetitions,
   (a) `ReferenceTD3`: a plain eager TD3 update written here the way CleanRL's td3_continuous_action.py
       writes it (two nn.Sequential critics, numpy replay sampling, Python-loop soft updates), and
-  (b) the project's update (`wsrl.td3.TD3.update`) and each registered method's,
+  (b) the project's update (`wsrl.td3.TD3.update`, its backward passes by hand) and each registered
+      method's, and the same update with every gradient by autograd (`agent.eager`, the update as it was),
 on identical shapes (HalfCheetah: obs 17, action 6; batch 256; 256-256 MLPs). It prints
 updates/s, the ratio to the reference, and the FLOP bound: a 256x256x256 GEMM measured in
 the same run gives GFLOP/s, and the update's FLOPs are counted from the layer sizes.
@@ -192,7 +194,7 @@ def make_buffer(size: int = 100_000, seed: int = 0) -> dict:
     }
 
 
-def project_agent(method: str | None, buffer: dict, compile_mode: str | None = None):
+def project_agent(method: str | None, buffer: dict, compile_mode: str | None = None, eager: bool = False):
     from wsrl import methods
     from wsrl.buffer import ReplayBuffer
     from wsrl.envs import EnvSpec
@@ -208,6 +210,7 @@ def project_agent(method: str | None, buffer: dict, compile_mode: str | None = N
         agent = methods.get(method).agent(spec, hp, "cpu", 0, alpha=alpha, options=settings)
         agent.load_actor(copy.deepcopy(agent.actor.state_dict()) if method != "perturbation"
                          else ActorLike(spec).state_dict())
+    agent.eager = eager  # the update as it was: every gradient by autograd
     replay = ReplayBuffer(OBS, ACT, len(buffer["obs"]))
     rows = np.concatenate([buffer["obs"], buffer["act"], buffer["rew"], buffer["next_obs"], 1 - buffer["done"]], 1)
     replay.load_rows(torch.as_tensor(rows))
@@ -244,11 +247,14 @@ def bench_updates(args) -> None:
     torch.set_num_threads(1)
     buffer = make_buffer()
     reference = ReferenceTD3(0, buffer)
-    candidates = {"reference (CleanRL-style eager)": reference.update, "wsrl TD3": project_agent(None, buffer),
-                  "GEMM floor (matmuls only)": gemm_floor_step()}
+    candidates = {"reference (CleanRL-style eager)": reference.update,
+                  "wsrl TD3, autograd (before)": project_agent(None, buffer, eager=True),
+                  "wsrl TD3": project_agent(None, buffer), "GEMM floor (matmuls only)": gemm_floor_step()}
     for name, method in methods.registry().items():
         if method.agent is not None and not method.from_scratch and method.runner is None:
             candidates[f"wsrl {name}"] = project_agent(name, buffer)
+            if args.before:
+                candidates[f"wsrl {name}, autograd (before)"] = project_agent(name, buffer, eager=True)
     for step in candidates.values():  # warm-up (allocator, lazy init, compilation)
         for _ in range(args.warmup):
             step()
@@ -283,15 +289,17 @@ def bench_profile(args) -> None:
     from torch.profiler import ProfilerActivity, profile
 
     buffer = make_buffer()
-    step, reference = project_agent(None, buffer), ReferenceTD3(0, buffer).update
+    step, reference, floor = project_agent(None, buffer), ReferenceTD3(0, buffer).update, gemm_floor_step()
     for _ in range(args.warmup):
         step()
         reference()
-    ref_rates = []
-    for _ in range(args.repeats):  # the reference's rate, unprofiled, interleaved with the project's
+        floor()
+    ref_rates, floor_rates, rates = [], [], []
+    for _ in range(args.repeats):  # unprofiled rates, interleaved: the reference, the floor, the update
         ref_rates.append(time_updates(reference, args.updates))
-        time_updates(step, args.updates)
-    ref = statistics.median(ref_rates)
+        floor_rates.append(time_updates(floor, args.updates))
+        rates.append(time_updates(step, args.updates))
+    ref, floor_rate, rate = (statistics.median(r) for r in (ref_rates, floor_rates, rates))
     with profile(activities=[ProfilerActivity.CPU]) as prof:
         start = time.perf_counter()
         for _ in range(args.updates):
@@ -300,15 +308,17 @@ def bench_profile(args) -> None:
     events = prof.key_averages()
     total_us = sum(e.self_cpu_time_total for e in events)
     gemm_us = sum(e.self_cpu_time_total for e in events if e.key in GEMM_OPS)
+    print(f"unprofiled: wsrl TD3 {rate:.1f} updates/s ({1e3 / rate:.2f} ms), GEMM floor {floor_rate:.1f} "
+          f"({1e3 / floor_rate:.2f} ms): {rate / floor_rate:.0%} of the floor; reference {ref:.1f}")
     print(f"wsrl TD3 update, {args.updates} updates under the profiler: {args.updates / elapsed:.1f} updates/s")
-    print(f"{'op':<34s} {'ms/update':>10s} {'share':>7s}")
-    for event in sorted(events, key=lambda e: -e.self_cpu_time_total)[:12]:
+    print(f"{'op':<34s} {'ms/update':>10s} {'calls':>6s} {'share':>7s}")
+    for event in sorted(events, key=lambda e: -e.self_cpu_time_total)[:16]:
         print(f"{event.key:<34s} {event.self_cpu_time_total / 1e3 / args.updates:10.3f} "
-              f"{event.self_cpu_time_total / total_us:7.1%}")
+              f"{event.count / args.updates:6.1f} {event.self_cpu_time_total / total_us:7.1%}")
     gemm_only = args.updates / (gemm_us / 1e6)
-    print(f"matrix products: {gemm_us / 1e3 / args.updates:.3f} ms/update = {gemm_us / total_us:.1%} of the update; "
-          f"with every other op free: {gemm_only:.0f} updates/s = {gemm_only / ref:.2f}x the reference "
-          f"({ref:.1f} updates/s unprofiled)")
+    print(f"matrix products: {gemm_us / 1e3 / args.updates:.3f} ms/update = {gemm_us / total_us:.1%} of the update "
+          f"(the floor's matrix products alone: {1e3 / floor_rate:.3f} ms, cache-hot, no bias); with every other op "
+          f"free: {gemm_only:.0f} updates/s = {gemm_only / ref:.2f}x the reference")
 
 
 def bench_train(args) -> None:
@@ -371,9 +381,13 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=300, help="updates per timed repetition")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--warmup", type=int, default=50)
+    parser.add_argument("--before", action="store_true", help="update mode: each method's autograd update too")
     parser.add_argument("--steps", type=int, default=10000, help="train mode: env steps with updates")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    from wsrl.stages.common import keep_freed_memory
+
+    keep_freed_memory()  # as every training stage does (setup_torch): every row runs with it
     {"update": bench_updates, "train": bench_train, "profile": bench_profile, "check": bench_check}[args.mode](args)
 
 

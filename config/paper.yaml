@@ -2,6 +2,7 @@
 # Fetch tasks; 1M-step runs; 5 seeds; the authors' α grids. Days of compute on a workstation.
 device: cpu
 torch_threads: 1
+precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
 seeds: [0, 1, 2, 3, 4]
 sources: [bc]        # the authors' warm-start scripts load the BC actor
 

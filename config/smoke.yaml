@@ -2,6 +2,7 @@
 # (a few minutes on 2 cores). Tiny networks and short phases are chosen here, nowhere in code.
 device: cpu
 torch_threads: 1
+precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
 seeds: [0, 1]
 sources: [bc]
 

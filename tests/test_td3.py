@@ -113,3 +113,19 @@ def test_same_seed_same_updates():
             agent.update(batch(seed=i), update_policy=True)
         results.append([p.detach().clone() for p in agent.actor.parameters()])
     assert all(torch.equal(a, b) for a, b in zip(*results))
+
+
+def test_a_bf16_update_keeps_fp32_state_and_stays_near_the_fp32_update():
+    """precision bf16: the matrix products in bfloat16, the parameters, their gradients and Adam's state
+    fp32; 20 updates stay within a few percent (relative to each tensor's norm) of the fp32 update's."""
+    fp32, bf16 = (TD3(SPEC, td3_config(batch_size=32), "cpu", seed=0) for _ in range(2))
+    bf16.precision = "bf16"
+    for step in range(20):
+        b = batch(32, seed=step)
+        fp32.update(b, update_policy=True)
+        bf16.update(b, update_policy=True)
+    for mine, theirs in zip(bf16.critic.parameters(), fp32.critic.parameters()):
+        assert mine.dtype == torch.float32 and mine.grad.dtype == torch.float32
+        assert float((mine - theirs).detach().norm() / theirs.detach().norm()) < 0.05
+    assert all(s["exp_avg"].dtype == torch.float32 for s in bf16.critic_opt.state.values())
+    assert not all(torch.equal(a, b) for a, b in zip(bf16.actor.parameters(), fp32.actor.parameters()))

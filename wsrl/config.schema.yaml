@@ -6,7 +6,7 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, seeds, sources, phases, evaluation, divergence, resume, statistics, metrics,
+required: [device, torch_threads, precision, seeds, sources, phases, evaluation, divergence, resume, statistics, metrics,
            findings, td3, demonstrations, bc, envs, methods, diagnostics, resources]
 definitions:
   positive_int: {type: integer, minimum: 1}
@@ -24,6 +24,12 @@ properties:
   torch_threads:
     description: torch intra-op threads per job; parallelism comes from Snakemake jobs
     $ref: "#/definitions/positive_int"
+  precision:
+    description: >
+      matrix products of the warm-start runs' policy phase: fp32, or bf16 (autocast, fp32 master weights,
+      gradients, optimiser state, losses and targets; opt-in, README "Benchmarks": the equivalence study says
+      whether the study's claims may rest on it). Experts, BC, pretrainings and diagnostics run fp32.
+    enum: [fp32, bf16]
   seeds:
     description: seeds of every warm-start run and of the TD3-from-scratch baseline
     type: array

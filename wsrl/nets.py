@@ -61,14 +61,15 @@ class Actor(nn.Module):
     def backward_taped(self, tape: ActorTape, grad_action: torch.Tensor) -> None:
         """Write into each parameter's .grad the gradient of a loss whose gradient at a = π(s) is grad_action:
         tanh' = 1 - u², then per linear layer y = x Wᵀ + b: dW = dyᵀ x, db = Σ dy, dx = dy W, ReLU' = [x > 0]."""
-        grad = torch.ops.aten.tanh_backward(grad_action * self.scale, tape.tanh)
+        grad = torch.ops.aten.tanh_backward(grad_action * self.scale, tape.tanh.to(grad_action.dtype))
         layers = self.linears()
         for i in reversed(range(len(layers))):
             layer, x = layers[i], tape.inputs[i]
-            layer.weight.grad = torch.mm(grad.t(), x)
-            layer.bias.grad = grad.sum(0)
+            layer.weight.grad = torch.mm(grad.t(), x).float()  # (bf16 under autocast; a no-op in fp32)
+            layer.bias.grad = grad.sum(0).float()
             if i > 0:
-                grad = torch.ops.aten.threshold_backward(torch.mm(grad, layer.weight), x, 0)
+                grad = torch.mm(grad, layer.weight)
+                grad = torch.ops.aten.threshold_backward(grad, x.to(grad.dtype), 0)
 
 
 class TwinCritic(nn.Module):
@@ -118,10 +119,11 @@ class TwinCritic(nn.Module):
         grad = grad_q.unsqueeze(-1)
         for i in reversed(range(len(self.weights))):
             w, x = self.weights[i], inputs[i]
-            w.grad = torch.bmm(x.transpose(1, 2), grad)
-            self.biases[i].grad = grad.sum(1, keepdim=True)
+            w.grad = torch.bmm(x.transpose(1, 2), grad).float()  # (bf16 under autocast; a no-op in fp32)
+            self.biases[i].grad = grad.sum(1, keepdim=True).float()
             if i > 0:
-                grad = torch.ops.aten.threshold_backward(torch.bmm(grad, w.transpose(1, 2)), x, 0)
+                grad = torch.bmm(grad, w.transpose(1, 2))
+                grad = torch.ops.aten.threshold_backward(grad, x.to(grad.dtype), 0)
 
     @torch.no_grad()
     def q1_input_gradient(self, obs: torch.Tensor, act: torch.Tensor, grad_q: torch.Tensor
@@ -138,8 +140,8 @@ class TwinCritic(nn.Module):
         for i in reversed(range(len(self.weights))):
             grad = torch.mm(grad, self.weights[i][0].t())
             if i > 0:
-                grad = torch.ops.aten.threshold_backward(grad, inputs[i], 0)
-        return x.squeeze(-1), grad[:, obs.shape[-1]:]
+                grad = torch.ops.aten.threshold_backward(grad, inputs[i].to(grad.dtype), 0)
+        return x.squeeze(-1).float(), grad[:, obs.shape[-1]:].float()
 
     def q1(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
         """Critic 1 only: [batch] (any leading batch shape)."""

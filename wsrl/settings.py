@@ -81,7 +81,7 @@ def pretrain(config: dict, env: str, pretrain_id: str) -> dict:
 @_canonical
 def warmstart(config: dict, key: grid.RunKey) -> dict:
     run = {"total_steps": config["phases"]["total_steps"], "method": grid.method_options(config, key.method),
-           "checkpoint_steps": config["diagnostics"]["checkpoint_steps"]}
+           "checkpoint_steps": config["diagnostics"]["checkpoint_steps"], "precision": config["precision"]}
     if key.pretrain is None:  # a method with its own runner (PPO) runs every phase itself
         return {**_runtime(config, key.env), **run, "hidden_sizes": config["td3"]["hidden_sizes"],
                 "phases": config["phases"], "evaluation": config["evaluation"]}

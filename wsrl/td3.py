@@ -147,6 +147,7 @@ class TD3:
         self.critic_updates = 0
         self.log = RunningMeans()
         self.eager = False  # True: every gradient by autograd (the update as it was; parity and benchmark)
+        self.precision = "fp32"  # "bf16": the update's matrix products in bfloat16 (config `precision`, opt-in)
 
     # --- hooks a method may override -----------------------------------------------------------
     def make_actor(self) -> torch.nn.Module:
@@ -258,8 +259,15 @@ class TD3:
         """One gradient step: the critic always; actor and targets every `policy_delay` steps.
 
         With update_policy False (the critic-only phase) the actor is frozen; the critic's
-        target network still tracks the critic.
+        target network still tracks the critic. With precision bf16 the matrix products run in
+        bfloat16 (autocast: fp32 master weights, gradients, optimiser state, losses and targets).
         """
+        if self.precision == "bf16":
+            with torch.autocast(self.device.type, dtype=torch.bfloat16):
+                return self._update(batch, update_policy)
+        return self._update(batch, update_policy)
+
+    def _update(self, batch: Batch, update_policy: bool) -> None:
         self.update_critic(batch)
         self.critic_updates += 1
         if self.critic_updates % self.hp.policy_delay == 0:

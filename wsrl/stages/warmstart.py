@@ -129,6 +129,7 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
                        checkpoint["run"]["rows"])
     env, spec = make_training_env(config, key.env)
     agent = build_agent(key.method, grid.parse_alpha(key.alpha), spec, config, device, key.seed)
+    agent.precision = config["precision"]  # the policy phase's (the pretraining ran fp32)
     # Methods may keep a frozen copy of the behavioural actor.
     agent.load_actor(load_behavioural_actor(config, key.env, key.level, key.source, spec, resume))
     actor_path = behavioural_actor_path(config, key.env, key.level, key.source)[0]
