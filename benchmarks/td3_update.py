@@ -194,7 +194,7 @@ def make_buffer(size: int = 100_000, seed: int = 0) -> dict:
     }
 
 
-def project_agent(method: str | None, buffer: dict, compile_mode: str | None = None, eager: bool = False):
+def project_agent(method: str | None, buffer: dict, eager: bool = False, precision: str = "fp32"):
     from wsrl import methods
     from wsrl.buffer import ReplayBuffer
     from wsrl.envs import EnvSpec
@@ -211,6 +211,7 @@ def project_agent(method: str | None, buffer: dict, compile_mode: str | None = N
         agent.load_actor(copy.deepcopy(agent.actor.state_dict()) if method != "perturbation"
                          else ActorLike(spec).state_dict())
     agent.eager = eager  # the update as it was: every gradient by autograd
+    agent.precision = precision
     replay = ReplayBuffer(OBS, ACT, len(buffer["obs"]))
     rows = np.concatenate([buffer["obs"], buffer["act"], buffer["rew"], buffer["next_obs"], 1 - buffer["done"]], 1)
     replay.load_rows(torch.as_tensor(rows))
@@ -249,7 +250,9 @@ def bench_updates(args) -> None:
     reference = ReferenceTD3(0, buffer)
     candidates = {"reference (CleanRL-style eager)": reference.update,
                   "wsrl TD3, autograd (before)": project_agent(None, buffer, eager=True),
-                  "wsrl TD3": project_agent(None, buffer), "GEMM floor (matmuls only)": gemm_floor_step()}
+                  "wsrl TD3": project_agent(None, buffer),
+                  "wsrl TD3, bf16": project_agent(None, buffer, precision="bf16"),
+                  "GEMM floor (matmuls only)": gemm_floor_step()}
     for name, method in methods.registry().items():
         if method.agent is not None and not method.from_scratch and method.runner is None:
             candidates[f"wsrl {name}"] = project_agent(name, buffer)
