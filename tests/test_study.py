@@ -150,6 +150,29 @@ def test_demonstrations(smoke_study, smoke_config):
                 returns = np.array([demos["reward"][ids == e].sum() for e in range(episodes)])
                 np.testing.assert_allclose(returns, demos["episode_return"], rtol=1e-4, atol=1e-3)
 
+def test_demonstrations_are_minari_datasets_with_exactly_their_transitions(smoke_study, smoke_config, monkeypatch):
+    """`minari.load_dataset` (another project's way in) reads back every episode, observation, action,
+    reward, termination and truncation of the project's own demos.npz."""
+    import minari
+
+    monkeypatch.setenv("MINARI_DATASETS_PATH", str(smoke_study / "data" / "minari"))
+    for env in smoke_config["envs"]:
+        for level in grid.levels(smoke_config, env):
+            dataset = minari.load_dataset(f"wsrl/{env}/expert-{level}-v0")
+            with np.load(smoke_study / grid.DEMOS.format(env=env, level=level)) as file:
+                demos = dict(file)
+            episodes = list(dataset.iterate_episodes())
+            assert len(episodes) == len(np.unique(demos["episode"])) == len(demos["episode_return"])
+            for name, column in (("actions", "action"), ("rewards", "reward"), ("terminations", "terminated"),
+                                 ("truncations", "truncated")):
+                assert np.array_equal(np.concatenate([getattr(e, name) for e in episodes]), demos[column]), name
+            assert np.array_equal(np.concatenate([e.observations[:-1] for e in episodes]), demos["obs"])
+            assert np.array_equal(np.concatenate([e.observations[1:] for e in episodes]), demos["next_obs"])
+            metadata = dataset.storage.metadata
+            assert metadata["env_spec"] and metadata["algorithm_name"].startswith("wsrl")
+            assert f"at level {level}" in metadata["description"]
+            assert metadata["ref_max_score"] == pytest.approx(float(np.mean(demos["episode_return"])))
+
 
 # --- stage 3: bc -----------------------------------------------------------------------------------
 def test_behaviour_cloning(smoke_study, smoke_config):

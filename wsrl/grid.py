@@ -30,6 +30,7 @@ TD3_DIR = "data/td3/{env}/seed{seed}"  # the TD3-from-scratch baseline, to phase
 TD3_CURVE = TD3_DIR + "/curve.parquet"
 DEMOS_DIR = "data/demos/{env}/{level}"
 DEMOS = DEMOS_DIR + "/demos.npz"
+MINARI_DATASET = "data/minari/wsrl/{env}/expert-{level}-v0"  # the same demonstrations (wsrl.minari_io)
 BC_DIR = "data/bc/{env}/{level}"
 BC_ACTOR, BC_REPORT = _files(BC_DIR, "actor.pt", "bc.json")
 PRETRAIN_DIR = "data/pretrain/{env}/{level}/{source}/{pretrain}/seed{seed}"

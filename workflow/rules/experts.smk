@@ -45,6 +45,7 @@ rule rollout:
         lambda w: [] if grid.is_scripted(STUDY, w.env) else grid.snapshot_path(w.env, w.level),
     output:
         demos=grid.DEMOS,
+        minari=directory(grid.MINARI_DATASET),
         config=grid.recorded_config(grid.DEMOS_DIR),
     params:
         settings=lambda w: settings.rollout(STUDY, w.env),

@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from wsrl import grid, settings
+from wsrl import grid, minari_io, settings
+from wsrl.config import digest as config_digest
 from wsrl.io import writing
 from wsrl.nets import Actor
 from wsrl.scripted import scripted_expert
@@ -31,6 +32,21 @@ def expert_policy(config: dict, env_id: str, level: str, spec, device):
         return actor(torch.as_tensor(obs, dtype=torch.float32, device=device).unsqueeze(0))[0].cpu().numpy()
 
     return act, path
+
+
+def random_policy_return(env, seed: int, episodes: int) -> float:
+    """Mean return of uniform-random actions (the dataset's reference minimum), seeded apart from the demos."""
+    rng = np.random.default_rng([seed, 13])
+    returns = []
+    for reset_seed in np.random.SeedSequence([seed, 14]).generate_state(episodes):
+        env.reset(seed=int(reset_seed))
+        total, done = 0.0, False
+        while not done:
+            action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+            _, reward, terminated, truncated, _ = env.step(action)
+            total, done = total + reward, terminated or truncated
+        returns.append(total)
+    return float(np.mean(returns))
 
 
 def run(config: dict, env_id: str, level: str) -> None:
@@ -71,6 +87,13 @@ def run(config: dict, env_id: str, level: str) -> None:
     with writing(out) as tmp:
         with open(tmp, "wb") as handle:  # np.savez would append ".npz" to a bare temp name
             np.savez_compressed(handle, **arrays, expert=np.asarray(expert_name))
+    random_return = random_policy_return(env, seed, episodes=10)
+    minari_io.write_dataset(
+        arrays, env, env_id, level, target=minari_io.dataset_path(env_id, level),
+        description=f"wsrl demonstrations: {episodes} episodes of the {env_id} expert at level {level} ({expert_name}) "
+                    f"with N(0, {config['demonstrations']['exploration_noise']}) exploration noise; config "
+                    f"{config_digest(config)}; ref_min_score: a uniform-random policy over 10 episodes",
+        ref_min_score=random_return, ref_max_score=float(np.mean(returns)))
     print(f"{episodes} episodes, {len(arrays['reward'])} transitions, mean return {np.mean(returns):.1f}", flush=True)
     record_config(grid.DEMOS_DIR.format(env=env_id, level=level), "rollout", {"env": env_id, "level": level}, config,
                   settings=settings.rollout(config, env_id))
