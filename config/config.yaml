@@ -6,6 +6,7 @@ torch_threads: 1     # per job; parallelism comes from Snakemake jobs (-j)
 precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
 seeds: [0, 1, 2]     # every run's seeds; the runs behind Table I and Fig 11 have 5 (methods.<m>.seeds)
 sources: [bc]        # behavioural policy: bc (cloned actor) and/or expert (the expert's actor)
+behaviour: {}        # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
 
 phases:              # warm-start runs (README "The protocol")
   collection_steps: 25000    # behavioural actor + exploration noise, no updates

@@ -5,6 +5,7 @@ torch_threads: 1
 precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
 seeds: [0, 1, 2, 3, 4]
 sources: [bc]        # the authors' warm-start scripts load the BC actor
+behaviour: {}        # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
 
 phases:
   collection_steps: 25000

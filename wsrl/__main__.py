@@ -25,6 +25,8 @@ STAGES = {
                      "wsrl.stages.train_expert:baseline"),
     "rollout": ("demonstrations from an expert", ("env", "level"), "wsrl.stages.rollout:run"),
     "bc": ("behaviour cloning on the demonstrations", ("env", "level"), "wsrl.stages.bc:run"),
+    "bc-source": ("behaviour cloning on a dataset source (config.behaviour)", ("env", "source"),
+                  "wsrl.stages.bc:run_source"),
     "pretrain": ("collection + critic-only phases of warm-start runs", ("env", "level", "source", "pretrain", "seed"),
                  "wsrl.stages.warmstart:pretrain"),
     "warmstart": ("the policy phase of one warm-start run", ("env", "level", "source", "method", "alpha", "seed"),

@@ -229,8 +229,15 @@ def _check_semantics(config: dict) -> None:
             if name not in config["methods"]:
                 problems.append(f"{where}.methods[{i}]: {name!r} is not configured under config.methods")
         for i, source in enumerate(env_cfg.get("sources", [])):
-            if source not in config["sources"]:
+            external = config["behaviour"].get(source)
+            if source in ("bc", "expert") and source not in config["sources"]:
                 problems.append(f"{where}.sources[{i}]: {source!r} is not in config.sources")
+            elif source not in ("bc", "expert") and external is None:
+                problems.append(f"{where}.sources[{i}]: {source!r} is neither bc, expert nor a name of "
+                                f"config.behaviour")
+            elif external is not None and external["env"] != env:
+                problems.append(f"{where}.sources[{i}]: config.behaviour.{source} is for env {external['env']!r}, "
+                                f"not {env}")
         if env_cfg["expert"]["kind"] == "scripted":
             for name in env_methods(config, env):
                 if name not in config["methods"]:
@@ -253,6 +260,9 @@ def _check_semantics(config: dict) -> None:
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
                 problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")
+    for name, external in config["behaviour"].items():
+        if external["env"] not in config["envs"]:
+            problems.append(f"config.behaviour.{name}.env: {external['env']!r} is not in config.envs")
     diagnostics = config["diagnostics"]
     for i, env in enumerate(diagnostics["envs"]):
         where = f"config.diagnostics.envs[{i}]"

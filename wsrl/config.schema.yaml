@@ -6,7 +6,7 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, precision, seeds, sources, phases, evaluation, divergence, resume, statistics, metrics,
+required: [device, torch_threads, precision, seeds, sources, behaviour, phases, evaluation, divergence, resume, statistics, metrics,
            findings, td3, demonstrations, bc, envs, methods, diagnostics, resources]
 definitions:
   positive_int: {type: integer, minimum: 1}
@@ -42,6 +42,36 @@ properties:
     items: {enum: [bc, expert]}
     minItems: 1
     uniqueItems: true
+  behaviour:
+    description: >
+      behavioural policies from outside the study (README "Your own behavioural policy"), by source name: an env
+      lists a name in its `sources` to run warm starts from it. `dataset`: behaviour cloning on a Minari dataset;
+      `actor`: a state dict of wsrl's actor (obs -> action) used as π_β directly.
+    type: object
+    propertyNames: {pattern: "^[a-z][a-z0-9_]*$", not: {enum: [bc, expert, none, scripted, external]}}
+    additionalProperties:
+      oneOf:
+        - type: object
+          description: behaviour cloning (the bc section's settings) on the demonstrations of a Minari dataset
+          additionalProperties: false
+          required: [kind, env, dataset]
+          properties:
+            kind: {const: dataset}
+            env: {type: string, description: the env of config.envs whose runs start from it}
+            dataset:
+              type: string
+              description: a dataset id under MINARI_DATASETS_PATH (the study's data/minari when unset), or a path to a dataset directory
+            env_differs:
+              type: string
+              description: optional; why the dataset's recorded env id may differ from `env` (its spaces must still match)
+        - type: object
+          description: a trained actor, used as π_β directly
+          additionalProperties: false
+          required: [kind, env, file]
+          properties:
+            kind: {const: actor}
+            env: {type: string, description: the env of config.envs whose runs start from it}
+            file: {type: string, description: "a torch file holding {actor: <state dict of wsrl.nets.Actor>} or the state dict itself"}
   phases:
     description: warm-start run phases (README "The protocol"); steps are environment steps from the run's start
     type: object
@@ -222,9 +252,9 @@ properties:
           items: {$ref: "#/definitions/method_name"}
           uniqueItems: true
         sources:
-          description: optional subset of `sources` for this env
+          description: optional; this env's sources, from `sources` and the names of `behaviour` for this env
           type: array
-          items: {enum: [bc, expert]}
+          items: {type: string}
           minItems: 1
           uniqueItems: true
   diagnostics:

@@ -33,6 +33,8 @@ DEMOS = DEMOS_DIR + "/demos.npz"
 MINARI_DATASET = "data/minari/wsrl/{env}/expert-{level}-v0"  # the same demonstrations (wsrl.minari_io)
 BC_DIR = "data/bc/{env}/{level}"
 BC_ACTOR, BC_REPORT = _files(BC_DIR, "actor.pt", "bc.json")
+BC_SOURCE_DIR = "data/bc_sources/{env}/{source}"  # BC on a dataset source (config.behaviour)
+BC_SOURCE_ACTOR, BC_SOURCE_REPORT = _files(BC_SOURCE_DIR, "actor.pt", "bc.json")
 PRETRAIN_DIR = "data/pretrain/{env}/{level}/{source}/{pretrain}/seed{seed}"
 PRETRAIN_CHECKPOINT = PRETRAIN_DIR + "/checkpoint.pt"
 RUN_DIR = "data/runs/{env}/{level}/{source}/{method}/{alpha}/seed{seed}"
@@ -103,6 +105,38 @@ def env_methods(config: dict, env: str) -> list[str]:
 
 def env_sources(config: dict, env: str) -> list[str]:
     return list(config["envs"][env].get("sources", config["sources"]))
+
+
+INTERNAL_SOURCES = ("bc", "expert")  # from the study's own expert; the others are config.behaviour's
+EXTERNAL_LEVEL = "external"  # the level tag of a run from an external source (it has no expert level)
+
+
+def external_source(config: dict, source: str) -> dict | None:
+    """The config.behaviour entry of an external source, None for bc and expert."""
+    return None if source in INTERNAL_SOURCES else config["behaviour"][source]
+
+
+def source_levels(config: dict, env: str, source: str) -> list[str]:
+    """The level tags of an env's runs from `source`: the expert levels, or EXTERNAL_LEVEL."""
+    return levels(config, env) if source in INTERNAL_SOURCES else [EXTERNAL_LEVEL]
+
+
+def behavioural_actor_file(config: dict, env: str, level: str, source: str) -> str:
+    """The file π_β of (env, level, source) is loaded from: a BC actor, an expert, or the user's actor."""
+    if source == "bc":
+        return BC_ACTOR.format(env=env, level=level)
+    if source == "expert":
+        return snapshot_path(env, level)
+    external = external_source(config, source)
+    if external["kind"] == "dataset":
+        return BC_SOURCE_ACTOR.format(env=env, source=source)
+    return external["file"]
+
+
+def dataset_sources(config: dict) -> list[tuple[str, str]]:
+    """(env, source) of every dataset source the study clones."""
+    return [(env, source) for env in config["envs"] for source in env_sources(config, env)
+            if source not in INTERNAL_SOURCES and config["behaviour"][source]["kind"] == "dataset"]
 
 
 def env_setting(config: dict, env: str, key: str, default_section: str, default_key: str) -> Any:
@@ -238,16 +272,23 @@ class RunKey:
 
 
 def warmstart_runs(config: dict) -> list[RunKey]:
+    """Every warm-start run. A method that loads the expert's critic or buffer runs from the sources with an
+    expert (bc, expert) only: an external source has none."""
     runs = []
     for env in config["envs"]:
+        internal = [s for s in env_sources(config, env) if s in INTERNAL_SOURCES]
+        external = [s for s in env_sources(config, env) if s not in INTERNAL_SOURCES]
+        pairs = [(level, s) for level in levels(config, env) for s in internal]
+        pairs += [(EXTERNAL_LEVEL, s) for s in external]
         for method in env_methods(config, env):
             if methods.get(method).from_scratch:
                 continue
-            for level in levels(config, env):
-                for source in env_sources(config, env):
-                    for alpha in alpha_tags(config, method):
-                        for seed in method_seeds(config, method):
-                            runs.append(RunKey(env, level, source, method, alpha, seed))
+            for level, source in pairs:
+                if source in external and methods.get(method).needs_expert_critic:
+                    continue
+                for alpha in alpha_tags(config, method):
+                    for seed in method_seeds(config, method):
+                        runs.append(RunKey(env, level, source, method, alpha, seed))
     return runs
 
 
@@ -329,7 +370,7 @@ def diagnosed_runs(config: dict, **match) -> list[DiagnosedRun]:
     """The diagnostics' (env, level, source, seed) combinations, optionally those matching `match`."""
     d = config["diagnostics"]
     runs = [DiagnosedRun(env, level, source, seed) for env in d["envs"] for level in levels(config, env)
-            for source in env_sources(config, env) for seed in d["seeds"]]
+            for source in env_sources(config, env) if source in INTERNAL_SOURCES for seed in d["seeds"]]
     return [r for r in runs if all(getattr(r, k) == v for k, v in match.items())]
 
 

@@ -1,5 +1,7 @@
 """Demonstrations in and out as Minari datasets (Farama; D4RL's successor), the field's format.
 
+In: a dataset source (config.behaviour, kind dataset) is read and checked here for BC.
+
 Every demonstration set the study makes (`rollout`) is also written as a Minari dataset under
 data/minari/, id `wsrl/<env>/expert-<level>-v0`, holding exactly the episodes, observations,
 actions, rewards, terminations and truncations of the project's own demos.npz (float32
@@ -9,15 +11,19 @@ project reads it with `minari.load_dataset(id)` and MINARI_DATASETS_PATH=<study>
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import shutil
 import tempfile
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from wsrl import grid
+from wsrl.io import CheckpointError
 
 DATASETS = "data/minari"  # the study's MINARI_DATASETS_PATH
 
@@ -78,3 +84,86 @@ def write_dataset(arrays: dict, env, env_id: str, level: str, description: str, 
         else:
             os.environ["MINARI_DATASETS_PATH"] = previous
         shutil.rmtree(root, ignore_errors=True)
+
+
+# --- in: a dataset as a source (config.behaviour, kind dataset) --------------------------------------------
+@dataclass(frozen=True)
+class Demonstrations:
+    name: str  # the dataset's id or path, as configured
+    path: str  # its directory
+    sha256: str  # of its data files: the provenance of everything built from it
+    obs: np.ndarray  # [transitions, obs_dim] float32, in episode order
+    actions: np.ndarray
+    episodes: int
+    episode_return_mean: float
+
+
+def dataset_dir(config: dict, source: str) -> Path:
+    """The directory of a dataset source: a path as configured, else its id under MINARI_DATASETS_PATH (or,
+    when that is unset, the study's own data/minari)."""
+    name = config["behaviour"][source]["dataset"]
+    if Path(name).is_dir() or "/" in name and Path(name).exists():
+        return Path(name)
+    return Path(os.environ.get("MINARI_DATASETS_PATH", DATASETS)) / name
+
+
+def dataset_files(config: dict, source: str) -> list[str]:
+    """The files whose content makes the dataset (Snakemake's inputs, hashed into the provenance)."""
+    data = dataset_dir(config, source) / "data"
+    return sorted(str(p) for p in data.glob("*") if p.is_file()) if data.is_dir() else [str(data / "metadata.json")]
+
+
+def content_sha256(files: list[str]) -> str:
+    digest = hashlib.sha256()
+    for file in files:
+        digest.update(Path(file).name.encode())
+        digest.update(Path(file).read_bytes())
+    return digest.hexdigest()
+
+
+def read_dataset(config: dict, source: str, spec) -> Demonstrations:
+    """A dataset source's demonstrations, checked: it exists, its spaces match the env's, its env id matches
+    (unless config.behaviour.<source>.env_differs says why it may not), its episodes are non-empty and finite.
+    Every failure names the dataset and what is wrong."""
+    import minari
+
+    entry = config["behaviour"][source]
+    name, directory = entry["dataset"], dataset_dir(config, source)
+    where = f"dataset {name!r} (config.behaviour.{source}.dataset, at {directory})"
+    if not (directory / "data" / "metadata.json").is_file():
+        raise CheckpointError(f"{where} not found: no Minari dataset there (MINARI_DATASETS_PATH="
+                              f"{os.environ.get('MINARI_DATASETS_PATH', '(unset: data/minari)')})")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            dataset = minari.MinariDataset(directory / "data")
+    except Exception as exc:  # a corrupt file: say which dataset
+        raise CheckpointError(f"{where} is unreadable ({type(exc).__name__}: {exc})") from exc
+    obs_space, act_space = dataset.observation_space, dataset.action_space
+    if getattr(obs_space, "shape", None) != (spec.obs_dim,):
+        raise CheckpointError(f"{where}: its observation space {obs_space} does not match {spec.env_id}'s "
+                              f"({spec.obs_dim} values)")
+    if getattr(act_space, "shape", None) != (spec.act_dim,) or not (
+            np.allclose(act_space.low, spec.action_low) and np.allclose(act_space.high, spec.action_high)):
+        raise CheckpointError(f"{where}: its action space {act_space} does not match {spec.env_id}'s "
+                              f"(Box({spec.action_low}, {spec.action_high}))")
+    recorded = dataset.storage.metadata.get("env_spec")
+    recorded_id = json.loads(recorded)["id"] if recorded else None
+    if recorded_id != spec.env_id and not entry.get("env_differs"):
+        raise CheckpointError(f"{where}: it was recorded on env {recorded_id!r}, not {spec.env_id}; if it may differ, "
+                              f"say why in config.behaviour.{source}.env_differs")
+    episodes = list(dataset.iterate_episodes())
+    if not episodes:
+        raise CheckpointError(f"{where} holds no episode")
+    obs, actions, returns = [], [], []
+    for e in episodes:
+        if len(e.actions) == 0:
+            raise CheckpointError(f"{where}: episode {e.id} is empty")
+        for field, values in (("observations", e.observations), ("actions", e.actions), ("rewards", e.rewards)):
+            if not np.all(np.isfinite(values)):
+                raise CheckpointError(f"{where}: episode {e.id} has non-finite {field}")
+        obs.append(np.asarray(e.observations[:-1], np.float32))
+        actions.append(np.asarray(e.actions, np.float32))
+        returns.append(float(np.sum(e.rewards)))
+    return Demonstrations(name, str(directory), content_sha256(dataset_files(config, source)), np.concatenate(obs),
+                          np.concatenate(actions), len(episodes), float(np.mean(returns)))

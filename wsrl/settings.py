@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import json
+from pathlib import Path
 
 from wsrl import grid
 
@@ -66,6 +67,17 @@ def bc(config: dict, env: str) -> dict:
     return {**_runtime(config, env), **{k: config["bc"][k] for k in ("lr", "batch_size", "seed")},
             "steps": grid.env_setting(config, env, "bc_steps", "bc", "steps"),
             "hidden_sizes": config["td3"]["hidden_sizes"], "evaluation_episodes": config["evaluation"]["episodes"]}
+
+
+@_canonical
+def bc_source(config: dict, env: str, source: str) -> dict:
+    """BC on a dataset source: the bc settings and the dataset's content (a changed dataset reruns the BC)."""
+    from wsrl import minari_io
+
+    files = [f for f in minari_io.dataset_files(config, source) if Path(f).is_file()]
+    entry = config["behaviour"][source]
+    return {**bc(config, env), "dataset": entry["dataset"], "env_differs": entry.get("env_differs"),
+            "dataset_sha256": minari_io.content_sha256(files) if files else None}
 
 
 @_canonical

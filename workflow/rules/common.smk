@@ -6,7 +6,7 @@
 import os
 import sys
 
-from wsrl import methods, resources, settings
+from wsrl import methods, minari_io, resources, settings
 
 # Jobs read the exact config this invocation resolved (several --configfile merged, --config
 # applied), written under a content-addressed name that no rule owns; the CLI finds it in
@@ -22,7 +22,7 @@ shell.prefix(
 wildcard_constraints:
     env="[A-Za-z]+-v[0-9]+",
     level="[^/]+",
-    source="bc|expert",
+    source="[a-z][a-z0-9_]*",
     method="[a-z][a-z0-9_]*",
     alpha="[^/]+",
     pretrain="[^/]+",
@@ -38,9 +38,7 @@ def benchmark_file(pattern):
 
 
 def behavioural_actor(wildcards):
-    if wildcards.source == "bc":
-        return grid.BC_ACTOR.format(env=wildcards.env, level=wildcards.level)
-    return grid.snapshot_path(wildcards.env, wildcards.level)
+    return grid.behavioural_actor_file(STUDY, wildcards.env, wildcards.level, wildcards.source)
 
 
 def pretrain_inputs(wildcards):

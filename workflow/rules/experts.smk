@@ -60,6 +60,25 @@ rule rollout:
         "python -m wsrl rollout --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
 
 
+rule bc_source:
+    """Behaviour cloning on a dataset source of config.behaviour (a Minari dataset): its behavioural actor."""
+    input:
+        lambda w: str(minari_io.dataset_dir(STUDY, w.source)),  # (its content's hash is a param too)
+    output:
+        actor=grid.BC_SOURCE_ACTOR,
+        report=grid.BC_SOURCE_REPORT,
+        config=grid.recorded_config(grid.BC_SOURCE_DIR),
+    params:
+        settings=lambda w: settings.bc_source(STUDY, w.env, w.source),
+    threads: TRAIN_THREADS
+    log:
+        log_file("bc_source/{env}/{source}"),
+    resources:
+        **job_resources("bc"),
+    shell:
+        "python -m wsrl bc-source --env {wildcards.env} --source {wildcards.source} > {log} 2>&1"
+
+
 rule bc:
     """Behaviour cloning on the demonstrations: the behavioural actor of source `bc`."""
     input:

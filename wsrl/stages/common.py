@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import platform
 from pathlib import Path
+
+import numpy as np
 
 import torch
 import yaml
@@ -12,7 +15,7 @@ import yaml
 from wsrl import grid, methods
 from wsrl.buffer import ReplayBuffer
 from wsrl.divergence import Diverged
-from wsrl.envs import EnvSpec, env_spec, make_env
+from wsrl.envs import EnvSpec, env_spec, eval_seeds, make_env
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_yaml
 from wsrl.loop import OffPolicyRun, Phases
@@ -115,12 +118,55 @@ def recorded_settings(path: str | Path, what: str) -> dict:
 
 
 def behavioural_actor_path(config: dict, env_id: str, level: str, source: str) -> tuple[str, str]:
-    """(path, description) of the behavioural actor of a source: the BC actor or the expert snapshot."""
-    if source == "bc":
-        return grid.BC_ACTOR.format(env=env_id, level=level), "BC actor"
-    if grid.is_scripted(config, env_id):
+    """(path, description) of the behavioural actor of a source: the BC actor, the expert snapshot, the BC
+    actor of a dataset source, or a user's actor file."""
+    if source == "expert" and grid.is_scripted(config, env_id):
         raise CheckpointError(f"{env_id} has a scripted expert: source 'expert' has no actor to load")
-    return grid.snapshot_path(env_id, level), "expert snapshot"
+    what = {"bc": "BC actor", "expert": "expert snapshot"}.get(source)
+    if what is None:
+        what = ("BC actor of dataset source" if config["behaviour"][source]["kind"] == "dataset"
+                else f"actor of config.behaviour.{source}")
+    return grid.behavioural_actor_file(config, env_id, level, source), what
+
+
+def file_sha256(path: str | Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def load_user_actor(config: dict, source: str, spec: EnvSpec, resume=None) -> dict:
+    """A user's actor file (config.behaviour, kind actor), checked: a state dict of wsrl.nets.Actor at
+    td3.hidden_sizes (or {"actor": state dict}) whose actions on the evaluation envs' reset states are finite
+    and within the env's bounds. Its SHA-256 is an input of the run (its provenance)."""
+    path = Path(config["behaviour"][source]["file"])
+    where = f"actor file {path} (config.behaviour.{source}.file)"
+    if not path.is_file():
+        raise CheckpointError(f"{where} not found")
+    try:
+        raw = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise CheckpointError(f"{where} is not a torch state dict ({type(exc).__name__}: {exc}); save "
+                              f"{{'actor': actor.state_dict()}} of a wsrl.nets.Actor (a TorchScript module is not "
+                              f"supported)") from exc
+    state = raw.get("actor", raw) if isinstance(raw, dict) else raw
+    hidden = list(config["td3"]["hidden_sizes"])
+    actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high)
+    try:
+        actor.load_state_dict(state)
+    except (RuntimeError, TypeError, AttributeError) as exc:
+        raise CheckpointError(f"{where} does not fit a wsrl actor of obs {spec.obs_dim}, action {spec.act_dim}, hidden "
+                              f"{hidden} (config.td3.hidden_sizes): {exc}") from exc
+    env = make_env(spec.env_id, grid.max_episode_steps(config, spec.env_id))
+    states = np.array([env.reset(seed=s)[0] for s in eval_seeds(0, config["evaluation"]["episodes"])], np.float32)
+    env.close()
+    with torch.no_grad():
+        actions = actor(torch.as_tensor(states)).numpy()
+    if not np.isfinite(actions).all():
+        raise CheckpointError(f"{where}: its actions on the evaluation envs' reset states are not finite")
+    if (actions < spec.action_low - 1e-6).any() or (actions > spec.action_high + 1e-6).any():
+        raise CheckpointError(f"{where}: its actions leave the env's bounds [{spec.action_low}, {spec.action_high}]")
+    if resume is not None:
+        resume.depends_on(path, file_sha256(path))
+    return actor.state_dict()
 
 
 def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str, resume=None) -> dict:
@@ -146,5 +192,8 @@ def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str, r
 
 def load_behavioural_actor(config: dict, env_id: str, level: str, source: str, spec: EnvSpec, resume=None) -> dict:
     """The actor state a warm-start run starts from (recorded as an input of `resume`, when given)."""
+    external = grid.external_source(config, source)
+    if external is not None and external["kind"] == "actor":
+        return load_user_actor(config, source, spec, resume)
     path, what = behavioural_actor_path(config, env_id, level, source)
     return load_actor_state(path, spec, config, what, resume)

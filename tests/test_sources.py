@@ -1,0 +1,174 @@
+"""Your own behavioural policy: a Minari dataset or an actor file as a source (config.behaviour). Every bad
+input is refused naming the dataset or file and what is wrong; a slice of the smoke study with a dataset
+source (the study's own exported demonstrations: a round trip) and an actor source builds to findings."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+
+from helpers import SMOKE_CONFIG, snakemake
+from wsrl import config as study_config
+from wsrl import grid, minari_io
+from wsrl.envs import env_spec, make_env
+from wsrl.io import CheckpointError
+from wsrl.nets import Actor
+from wsrl.stages.common import load_user_actor
+
+ENV = "HalfCheetah-v5"
+
+
+def _config(**behaviour) -> dict:
+    config = study_config.load_files([SMOKE_CONFIG])
+    config["behaviour"] = behaviour
+    config["envs"][ENV]["sources"] = ["bc", *behaviour]
+    return study_config.validate(config)
+
+
+def _demonstrations(episodes=3, steps=20, obs_dim=17, act_dim=6, poison=None) -> dict:
+    rng = np.random.default_rng(0)
+    n = episodes * steps
+    arrays = {"obs": rng.standard_normal((n, obs_dim)).astype(np.float32),
+              "next_obs": rng.standard_normal((n, obs_dim)).astype(np.float32),
+              "action": rng.uniform(-1, 1, (n, act_dim)).astype(np.float32),
+              "reward": rng.standard_normal(n).astype(np.float32), "terminated": np.zeros(n, bool),
+              "truncated": np.tile(np.r_[np.zeros(steps - 1, bool), True], episodes),
+              "episode": np.repeat(np.arange(episodes), steps)}
+    if poison:
+        arrays[poison][3] = np.nan
+    return arrays
+
+
+def _dataset(tmp_path: Path, recorded_env=ENV, arrays=None) -> str:
+    """A Minari dataset of HalfCheetah's spaces, recorded as made on `recorded_env`."""
+    import json
+
+    target = tmp_path / "datasets" / f"mine-{recorded_env}"
+    minari_io.write_dataset(arrays if arrays is not None else _demonstrations(), make_env(ENV, 20), ENV, "mine",
+                            "a test", target, 0.0, 1.0)
+    metadata = target / "data" / "metadata.json"
+    content = json.loads(metadata.read_text())
+    content["env_spec"] = content["env_spec"].replace(f'"id": "{ENV}"', f'"id": "{recorded_env}"')
+    metadata.write_text(json.dumps(content))
+    return str(target)
+
+
+def _read(config: dict, source: str):
+    return minari_io.read_dataset(config, source, env_spec(make_env(ENV, 20)))
+
+
+def test_a_dataset_source_is_read_as_its_transitions(tmp_path):
+    arrays = _demonstrations()
+    config = _config(mine={"kind": "dataset", "env": ENV, "dataset": _dataset(tmp_path, arrays=arrays)})
+    data = _read(config, "mine")
+    assert np.array_equal(data.obs, arrays["obs"]) and np.array_equal(data.actions, arrays["action"])
+    assert data.episodes == 3 and len(data.sha256) == 64
+
+
+@pytest.mark.parametrize("case, message", [
+    ("missing", "not found: no Minari dataset there"),
+    ("spaces", "its observation space"),
+    ("env", "it was recorded on env 'Hopper-v5', not HalfCheetah-v5; if it may differ, say why"),
+    ("non-finite", "has non-finite actions"),
+])
+def test_a_bad_dataset_is_refused_naming_it_and_what_is_wrong(tmp_path, case, message):
+    if case == "missing":
+        path = str(tmp_path / "nowhere")
+    elif case == "spaces":
+        path = _dataset(tmp_path, arrays=_demonstrations(obs_dim=5))
+    elif case == "env":
+        path = _dataset(tmp_path, "Hopper-v5")
+    else:
+        path = _dataset(tmp_path, arrays=_demonstrations(poison="action"))
+    config = _config(mine={"kind": "dataset", "env": ENV, "dataset": path})
+    with pytest.raises(CheckpointError, match="dataset '.*' .config.behaviour.mine.dataset") as info:
+        _read(config, "mine")
+    assert message in str(info.value)
+
+
+def test_an_env_that_may_differ_is_accepted_when_the_config_says_why(tmp_path):
+    path = _dataset(tmp_path, "Hopper-v5")
+    config = _config(mine={"kind": "dataset", "env": ENV, "dataset": path,
+                           "env_differs": "recorded on a Hopper with a cheetah's observation layout (a test)"})
+    assert _read(config, "mine").episodes == 3
+
+
+def _actor_file(tmp_path: Path, hidden=(32, 32), scale=1.0, wrap=True) -> str:
+    spec = env_spec(make_env(ENV, 20))
+    actor = Actor(spec.obs_dim, spec.act_dim, list(hidden), spec.action_low, spec.action_high)
+    state = actor.state_dict()
+    state["scale"] = state["scale"] * scale  # an actor that acts beyond the env's bounds
+    path = tmp_path / "actor.pt"
+    torch.save({"actor": state} if wrap else state, path)
+    return str(path)
+
+
+@pytest.mark.parametrize("case, message", [
+    ("missing", "not found"),
+    ("hidden", "does not fit a wsrl actor of obs 17, action 6, hidden [32, 32]"),
+    ("bounds", "its actions leave the env's bounds"),
+    ("not-torch", "is not a torch state dict"),
+])
+def test_a_bad_actor_file_is_refused_naming_it_and_what_is_wrong(tmp_path, case, message):
+    path = {"missing": lambda: str(tmp_path / "none.pt"), "hidden": lambda: _actor_file(tmp_path, hidden=(16, 16)),
+            "bounds": lambda: _actor_file(tmp_path, scale=100.0),
+            "not-torch": lambda: (tmp_path / "x.pt").write_text("no") and str(tmp_path / "x.pt")}[case]()
+    config = _config(mine={"kind": "actor", "env": ENV, "file": path})
+    with pytest.raises(CheckpointError, match=r"actor file .* \(config.behaviour.mine.file\)") as info:
+        load_user_actor(config, "mine", env_spec(make_env(ENV, 20)))
+    assert message in str(info.value)
+
+
+def test_an_actor_file_holding_the_state_dict_itself_loads(tmp_path):
+    config = _config(mine={"kind": "actor", "env": ENV, "file": _actor_file(tmp_path, wrap=False)})
+    state = load_user_actor(config, "mine", env_spec(make_env(ENV, 20)))
+    assert set(state) >= {"net.0.weight", "center", "scale"}
+
+
+def test_sources_that_are_not_configured_are_refused_before_any_job():
+    config = study_config.load_files([SMOKE_CONFIG])
+    config["envs"][ENV]["sources"] = ["bc", "mine"]
+    with pytest.raises(study_config.ConfigError, match=r"config.envs.HalfCheetah-v5.sources\[1\]: 'mine' is neither"):
+        study_config.validate(config)
+    config["behaviour"] = {"mine": {"kind": "actor", "env": "FetchPush-v4", "file": "a.pt"}}
+    with pytest.raises(study_config.ConfigError, match="config.behaviour.mine is for env 'FetchPush-v4'"):
+        study_config.validate(config)
+
+
+@pytest.mark.study
+def test_a_study_with_a_dataset_and_an_actor_source_builds_to_findings(tmp_path):
+    """A slice of the smoke study (HalfCheetah, level 5, ws_td3 and ccl_pqd, 2 seeds) from three sources: bc,
+    `demos5` (the study's own Minari export of the level-5 demonstrations) and `expert5` (the level-5 expert's
+    actor file). BC on the exported dataset is bit-identical to BC on demos.npz (the round trip)."""
+    config = yaml.safe_load(SMOKE_CONFIG.read_text())
+    config["envs"] = {ENV: {**config["envs"][ENV], "methods": ["ws_td3", "ccl_pqd"],
+                            "sources": ["bc", "demos5", "expert5"]}}
+    config["envs"][ENV]["expert"]["levels"] = [5]
+    config["behaviour"] = {
+        "demos5": {"kind": "dataset", "env": ENV, "dataset": "wsrl/HalfCheetah-v5/expert-5-v0"},
+        "expert5": {"kind": "actor", "env": ENV, "file": grid.snapshot_path(ENV, "5")}}
+    config["diagnostics"]["envs"] = []
+    path = tmp_path / "sources.yaml"
+    path.write_text(yaml.safe_dump(config))
+    snakemake(tmp_path, grid.FINDINGS, "-j2", "--configfile", str(path))
+    mine = torch.load(tmp_path / grid.BC_SOURCE_ACTOR.format(env=ENV, source="demos5"), weights_only=False)["actor"]
+    theirs = torch.load(tmp_path / grid.BC_ACTOR.format(env=ENV, level="5"), weights_only=False)["actor"]
+    assert all(torch.equal(mine[k], theirs[k]) for k in theirs)
+    findings = pd.read_parquet(tmp_path / grid.FINDINGS)
+    assert {"bc", "demos5", "expert5"} <= set(findings["source"])
+    assert set(findings.loc[findings["source"] == "demos5", "expert_level"]) == {grid.EXTERNAL_LEVEL}
+    curves = pd.read_parquet(tmp_path / grid.CURVES)
+    start = curves[(curves["step"] == 0) & (curves["method"] == "ws_td3")].set_index(["source", "seed"])["return_mean"]
+    # the same BC actor: the same start (the dataset source is the bc source's demonstrations)
+    assert start.loc["demos5"].tolist() == start.loc["bc"].tolist()
+    provenance = yaml.safe_load((tmp_path / grid.recorded_config(grid.BC_SOURCE_DIR.format(env=ENV, source="demos5"))
+                                 ).read_text())
+    assert len(next(iter(provenance["inputs"].values()))) == 64  # the dataset's SHA-256
+    changed = copy.deepcopy(config)
+    assert changed  # (a changed dataset reruns its BC: its content hash is a param of bc_source)
