@@ -6,7 +6,21 @@ torch_threads: 1     # per job; parallelism comes from Snakemake jobs (-j)
 precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
 seeds: [0, 1, 2]     # every run's seeds; the runs behind Table I and Fig 11 have 5 (methods.<m>.seeds)
 sources: [bc]        # behavioural policy: bc (cloned actor) and/or expert (the expert's actor)
-behaviour: {}        # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+behaviour:            # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+  lander_demos:       # the paper's human-demonstration setting: imperfect demonstrations made here (a stand-in)
+    kind: dataset
+    env: LunarLanderContinuous-v3
+    dataset: wsrl/LunarLanderContinuous-v3/lander_demos-v0
+    make:             # wsrl/demonstrator.py: the heuristic pilot's noisy hand, lapses, corrective takeovers
+      demonstrator: lander_heuristic
+      episodes: 100
+      noise: 0.3
+      lapse_probability: 0.02
+      lapse_steps: 15
+      takeover_angle: 0.4
+      takeover_speed: 0.6
+      takeover_steps: 25
+      seed: 0
 
 phases:              # warm-start runs (README "The protocol")
   collection_steps: 25000    # behavioural actor + exploration noise, no updates
@@ -79,6 +93,10 @@ envs:
     expert: {kind: scripted}
     demo_episodes: 1001
     methods: [ws_td3, ccl_pqd, bc_policy_penalty, ppo_ws]
+  LunarLanderContinuous-v3:
+    expert: {kind: none}       # π_β: BC on the imperfect demonstrations of behaviour.lander_demos
+    sources: [lander_demos]
+    methods: [ws_td3, ccl_pqd, ppo_ws]
 
 diagnostics:                 # Figs 4-7, 9: extrapolation error of Q_NL and Q_β
   envs: [HalfCheetah-v5]

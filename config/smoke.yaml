@@ -5,7 +5,21 @@ torch_threads: 1
 precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
 seeds: [0, 1]
 sources: [bc]
-behaviour: {}        # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+behaviour:            # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+  lander_demos:       # the paper's human-demonstration setting: imperfect demonstrations made here (a stand-in)
+    kind: dataset
+    env: LunarLanderContinuous-v3
+    dataset: wsrl/LunarLanderContinuous-v3/lander_demos-v0
+    make:             # wsrl/demonstrator.py: the heuristic pilot's noisy hand, lapses, corrective takeovers
+      demonstrator: lander_heuristic
+      episodes: 10
+      noise: 0.3
+      lapse_probability: 0.02
+      lapse_steps: 15
+      takeover_angle: 0.4
+      takeover_speed: 0.6
+      takeover_steps: 25
+      seed: 0
 
 phases:
   collection_steps: 600
@@ -78,6 +92,12 @@ envs:
     expert: {kind: scripted}
     demo_episodes: 10
     methods: [ws_td3, ccl_pqd, ppo_ws]
+  LunarLanderContinuous-v3:
+    expert: {kind: none}       # π_β: BC on the imperfect demonstrations of behaviour.lander_demos
+    sources: [lander_demos]
+    max_episode_steps: 200
+    bc_steps: 200
+    methods: [ws_td3, ccl_pqd]
 
 diagnostics:                 # Figs 4-7, 9: extrapolation error of Q_NL and Q_β
   envs: [HalfCheetah-v5]

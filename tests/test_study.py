@@ -361,17 +361,22 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     panels = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3"}
     claims = {panel: set(group["claim"]) for panel, group in table.groupby(["env", "expert_level", "source"])}
     assert set(claims) == panels
-    for (env, _, _), found in claims.items():
-        expected = {"a", "c", "d", "f"} | ({"b1", "b2", "e"} if not grid.is_scripted(smoke_config, env) else set())
-        if env in smoke_config["diagnostics"]["envs"]:
-            expected.add("g")
-        assert found == expected, (env, found)
+    diagnosed = {(r.env, r.level, r.source) for r in grid.diagnosed_runs(smoke_config)}
+    for panel, found in claims.items():
+        ran = {k.method for k in grid.warmstart_runs(smoke_config) if (k.env, k.level, k.source) == panel}
+        expected = {"a"} | ({"c", "d"} if "ccl_pqd" in ran else set()) | ({"f"} if "ppo_ws" in ran else set())
+        expected |= {"b1", "b2"} if ran & {"ws_td3_q", "ws_td3_qbuf"} else set()
+        expected |= {"e"} if "bc_q_penalty" in ran else set()
+        expected |= {"g"} if panel in diagnosed else set()
+        assert found == expected, (panel, found)
     assert (table["quote"] == table["claim"].map(lambda c: CLAIMS[c].quote)).all()
     tested = table[table["claim"] != "d"]
     assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
     assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
     assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
-    front = table[(table["claim"] == "d") & (table["expert_level"] != grid.SCRIPTED)]  # (Fetch runs no ws_td3_q)
+    with_critic = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3_q"}
+    front = table[(table["claim"] == "d") & [p in with_critic for p in zip(table["env"], table["expert_level"],
+                                                                          table["source"])]]
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
     text = (smoke_study / grid.FINDINGS_MD).read_text()

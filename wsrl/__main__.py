@@ -27,6 +27,8 @@ STAGES = {
     "bc": ("behaviour cloning on the demonstrations", ("env", "level"), "wsrl.stages.bc:run"),
     "bc-source": ("behaviour cloning on a dataset source (config.behaviour)", ("env", "source"),
                   "wsrl.stages.bc:run_source"),
+    "make-dataset": ("a dataset source the study makes (config.behaviour.<source>.make)", ("env", "source"),
+                     "wsrl.stages.make_dataset:run"),
     "pretrain": ("collection + critic-only phases of warm-start runs", ("env", "level", "source", "pretrain", "seed"),
                  "wsrl.stages.warmstart:pretrain"),
     "warmstart": ("the policy phase of one warm-start run", ("env", "level", "source", "method", "alpha", "seed"),
@@ -70,7 +72,9 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
     seeds = {"td3-baseline": grid.baseline_seeds(config, env), "diagnose": config["diagnostics"]["seeds"],
              "pretrain": sorted({key.seed for key in runs if key.pretrain == getattr(args, "pretrain", None)}),
              "warmstart": grid.method_seeds(config, method) if method in config["methods"] else []}
-    checks = (("level", grid.levels(config, env)), ("source", grid.env_sources(config, env)),
+    env_levels = list(dict.fromkeys(level for source in grid.env_sources(config, env)
+                                    for level in grid.source_levels(config, env, source)))
+    checks = (("level", env_levels or grid.levels(config, env)), ("source", grid.env_sources(config, env)),
               ("method", grid.env_methods(config, env)),
               ("alpha", grid.alpha_tags(config, method) if method in config["methods"] else []),
               ("pretrain", sorted({key.pretrain for key in runs if key.pretrain is not None})),

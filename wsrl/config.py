@@ -256,6 +256,16 @@ def _check_semantics(config: dict) -> None:
                     f"{where}.sources: source 'expert' needs a neural expert actor; this env's expert is "
                     f"scripted, so set {where}.sources to [bc]"
                 )
+        elif env_cfg["expert"]["kind"] == "none":
+            internal = [s for s in env_sources(config, env) if s in ("bc", "expert")]
+            if internal:
+                problems.append(f"{where}.sources: {internal} need an expert, and this env has none "
+                                f"(expert kind none): list its config.behaviour sources only")
+            critic = [m for m in env_methods(config, env) if m in config["methods"]
+                      and methods.get(m).needs_expert_critic]
+            if critic:
+                problems.append(f"{where}.methods: {critic} load the expert's critic or buffer, and this env has "
+                                f"no expert; list the env's methods without them")
         else:
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
@@ -263,6 +273,13 @@ def _check_semantics(config: dict) -> None:
     for name, external in config["behaviour"].items():
         if external["env"] not in config["envs"]:
             problems.append(f"config.behaviour.{name}.env: {external['env']!r} is not in config.envs")
+        made = f"wsrl/{external['env']}/{name}-v0"
+        if external.get("make") and external["dataset"] != made:
+            problems.append(f"config.behaviour.{name}.dataset: the study makes this dataset (make:), so it is "
+                            f"{made!r}, not {external['dataset']!r}")
+        if external.get("make") and external["env"] != "LunarLanderContinuous-v3":
+            problems.append(f"config.behaviour.{name}.make: the lander_heuristic demonstrator flies "
+                            f"LunarLanderContinuous-v3, not {external['env']}")
     diagnostics = config["diagnostics"]
     for i, env in enumerate(diagnostics["envs"]):
         where = f"config.diagnostics.envs[{i}]"

@@ -64,6 +64,25 @@ properties:
             env_differs:
               type: string
               description: optional; why the dataset's recorded env id may differ from `env` (its spaces must still match)
+            make:
+              description: >
+                optional: the study makes the dataset itself (rule make_dataset, under data/minari; `dataset` is then
+                wsrl/<env>/<source>-v0), with the imperfect demonstrator of wsrl/demonstrator.py (LunarLander's
+                heuristic with a noisy hand, lapses and corrective takeovers)
+              type: object
+              additionalProperties: false
+              required: [demonstrator, episodes, noise, lapse_probability, lapse_steps, takeover_angle, takeover_speed,
+                         takeover_steps, seed]
+              properties:
+                demonstrator: {const: lander_heuristic}
+                episodes: {$ref: "#/definitions/positive_int"}
+                noise: {type: number, minimum: 0, description: "σ of the pilot's hand, in action units"}
+                lapse_probability: {$ref: "#/definitions/probability"}
+                lapse_steps: {$ref: "#/definitions/positive_int"}
+                takeover_angle: {type: number, exclusiveMinimum: 0, description: "rad of tilt that triggers a takeover"}
+                takeover_speed: {type: number, exclusiveMinimum: 0, description: "downward speed that triggers a takeover"}
+                takeover_steps: {$ref: "#/definitions/positive_int"}
+                seed: {$ref: "#/definitions/non_negative_int"}
         - type: object
           description: a trained actor, used as π_β directly
           additionalProperties: false
@@ -213,7 +232,8 @@ properties:
     description: environments of the study, by gymnasium id
     type: object
     minProperties: 1
-    propertyNames: {enum: [HalfCheetah-v5, Hopper-v5, Ant-v5, Humanoid-v5, FetchPush-v4, FetchSlide-v4, FetchPickAndPlace-v4]}
+    propertyNames: {enum: [HalfCheetah-v5, Hopper-v5, Ant-v5, Humanoid-v5, FetchPush-v4, FetchSlide-v4, FetchPickAndPlace-v4,
+                           LunarLanderContinuous-v3]}
     additionalProperties:
       type: object
       additionalProperties: false
@@ -241,6 +261,12 @@ properties:
               required: [kind]
               properties:
                 kind: {const: scripted}
+            - type: object
+              description: no expert; the env's runs start from its config.behaviour sources (e.g. a dataset)
+              additionalProperties: false
+              required: [kind]
+              properties:
+                kind: {const: none}
         max_episode_steps:
           description: optional time limit override (Fetch uses 100; smoke configs shorten MuJoCo episodes)
           $ref: "#/definitions/positive_int"

@@ -14,6 +14,7 @@ import gymnasium as gym
 import numpy as np
 
 MUJOCO_ENVS = ("HalfCheetah-v5", "Hopper-v5", "Ant-v5", "Humanoid-v5")
+BOX2D_ENVS = ("LunarLanderContinuous-v3",)  # gymnasium's box2d extra (the paper's human-demonstration task)
 FETCH_ENVS = ("FetchPush-v4", "FetchSlide-v4", "FetchPickAndPlace-v4")
 FETCH_EPISODE_STEPS = 100
 
@@ -93,13 +94,16 @@ class EnvSpec:
 
 
 def make_env(env_id: str, max_episode_steps: int | None = None) -> gym.Env:
-    if env_id not in MUJOCO_ENVS + FETCH_ENVS:
-        raise ValueError(f"unsupported env {env_id!r}; supported: {', '.join(MUJOCO_ENVS + FETCH_ENVS)}")
+    if env_id not in MUJOCO_ENVS + FETCH_ENVS + BOX2D_ENVS:
+        raise ValueError(f"unsupported env {env_id!r}; supported: {', '.join(MUJOCO_ENVS + FETCH_ENVS + BOX2D_ENVS)}")
     if is_fetch(env_id):
         _register_robotics()
         env = gym.make(env_id, max_episode_steps=max_episode_steps or FETCH_EPISODE_STEPS)
         fast_fetch_observations(env)
         return FlattenGoal(env)
+    if env_id in BOX2D_ENVS:
+        return ReplayableEpisode(gym.make(env_id, **({"max_episode_steps": max_episode_steps}
+                                                     if max_episode_steps else {})))
     if max_episode_steps is None:
         return gym.make(env_id)
     return gym.make(env_id, max_episode_steps=max_episode_steps)
@@ -138,9 +142,42 @@ def _time_limit(env: gym.Env):
     return env
 
 
+class ReplayableEpisode(gym.Wrapper):
+    """Box2D's world cannot be saved, but it is deterministic: the episode's state is its start (the env's
+    RNG before the reset, and the reset's seed) and the actions taken since, which `replay` steps again."""
+
+    def __init__(self, env: gym.Env):
+        super().__init__(env)
+        self.start, self.actions = None, []
+
+    def reset(self, *, seed=None, options=None):
+        self.start = {"np_random": self.env.unwrapped.np_random.bit_generator.state
+                      if self.env.unwrapped._np_random is not None else None, "seed": seed}
+        self.actions = []
+        return self.env.reset(seed=seed, options=options)
+
+    def step(self, action):
+        self.actions.append(np.array(action, copy=True))
+        return self.env.step(action)
+
+    def episode(self) -> dict:
+        return {"start": self.start, "actions": list(self.actions)}
+
+    def replay(self, episode: dict) -> None:
+        start = episode["start"]
+        if start["np_random"] is not None:
+            self.env.unwrapped.np_random.bit_generator.state = start["np_random"]
+        self.reset(seed=start["seed"])
+        for action in episode["actions"]:
+            self.step(action)
+
+
 def env_state(env: gym.Env) -> dict:
     """Everything the env's future depends on: MuJoCo's whole MjData (state, warm start and the derived
-    quantities the next step reads), the env's RNG, the time limit's counter, a Fetch task's goal."""
+    quantities the next step reads), the env's RNG, the time limit's counter, a Fetch task's goal; for a
+    Box2D env the episode so far (ReplayableEpisode)."""
+    if isinstance(env, ReplayableEpisode):
+        return {"episode": env.episode()}
     unwrapped = env.unwrapped
     state = {"data": pickle.dumps(unwrapped.data), "np_random": unwrapped.np_random.bit_generator.state,
              "elapsed_steps": _time_limit(env)._elapsed_steps}
@@ -153,6 +190,9 @@ def set_env_state(env: gym.Env, state: dict) -> None:
     """Restore env_state into an env of the same id that has been reset once."""
     import mujoco
 
+    if "episode" in state:
+        env.replay(state["episode"])
+        return
     unwrapped = env.unwrapped
     mujoco.mj_copyData(unwrapped.data, unwrapped.model, pickle.loads(state["data"]))
     unwrapped.np_random.bit_generator.state = state["np_random"]

@@ -31,6 +31,7 @@ TD3_CURVE = TD3_DIR + "/curve.parquet"
 DEMOS_DIR = "data/demos/{env}/{level}"
 DEMOS = DEMOS_DIR + "/demos.npz"
 MINARI_DATASET = "data/minari/wsrl/{env}/expert-{level}-v0"  # the same demonstrations (wsrl.minari_io)
+MADE_DATASET = "data/minari/wsrl/{env}/{source}-v0"  # a dataset source the study makes (config.behaviour make:)
 BC_DIR = "data/bc/{env}/{level}"
 BC_ACTOR, BC_REPORT = _files(BC_DIR, "actor.pt", "bc.json")
 BC_SOURCE_DIR = "data/bc_sources/{env}/{source}"  # BC on a dataset source (config.behaviour)
@@ -133,6 +134,11 @@ def behavioural_actor_file(config: dict, env: str, level: str, source: str) -> s
     return external["file"]
 
 
+def made_datasets(config: dict) -> list[tuple[str, str]]:
+    """(env, source) of every dataset source the study makes itself."""
+    return [(env, s) for env, s in dataset_sources(config) if config["behaviour"][s].get("make")]
+
+
 def dataset_sources(config: dict) -> list[tuple[str, str]]:
     """(env, source) of every dataset source the study clones."""
     return [(env, source) for env in config["envs"] for source in env_sources(config, env)
@@ -152,14 +158,22 @@ def is_scripted(config: dict, env: str) -> bool:
     return config["envs"][env]["expert"]["kind"] == "scripted"
 
 
+def has_td3_expert(config: dict, env: str) -> bool:
+    return config["envs"][env]["expert"]["kind"] == "td3"
+
+
 def expert_seed(config: dict, env: str) -> int | None:
     expert = config["envs"][env]["expert"]
     return expert["seed"] if expert["kind"] == "td3" else None
 
 
 def levels(config: dict, env: str) -> list[str]:
-    """Expert level tags of an env: its target returns, or SCRIPTED."""
-    if is_scripted(config, env):
+    """Expert level tags of an env: its target returns, SCRIPTED, or none (an env without an expert, whose
+    runs start from its config.behaviour sources only)."""
+    kind = config["envs"][env]["expert"]["kind"]
+    if kind == "none":
+        return []
+    if kind == "scripted":
         return [SCRIPTED]
     return [format_number(level) for level in config["envs"][env]["expert"]["levels"]]
 
@@ -209,7 +223,7 @@ def level_value(config: dict, env: str, tag: str) -> float:
 
 def expert_levels(config: dict) -> list[tuple[str, str]]:
     """(env, level tag) of every TD3 expert the study trains: one job each."""
-    return [(env, level) for env in config["envs"] if not is_scripted(config, env) for level in levels(config, env)
+    return [(env, level) for env in config["envs"] if has_td3_expert(config, env) for level in levels(config, env)
             if any(not methods.get(m).from_scratch for m in env_methods(config, env))]
 
 

@@ -48,8 +48,24 @@ def episodes_of(arrays: dict) -> list[dict]:
     return out
 
 
+def random_policy_return(env, seed: int, episodes: int) -> float:
+    """Mean return of uniform-random actions (a dataset's reference minimum), seeded apart from the data."""
+    rng = np.random.default_rng([seed, 13])
+    returns = []
+    for reset_seed in np.random.SeedSequence([seed, 14]).generate_state(episodes):
+        env.reset(seed=int(reset_seed))
+        total, done = 0.0, False
+        while not done:
+            action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
+            _, reward, terminated, truncated, _ = env.step(action)
+            total, done = total + reward, terminated or truncated
+        returns.append(total)
+    return float(np.mean(returns))
+
+
 def write_dataset(arrays: dict, env, env_id: str, level: str, description: str, target: str | Path,
-                  ref_min_score: float, ref_max_score: float) -> None:
+                  ref_min_score: float, ref_max_score: float, dataset_name: str | None = None,
+                  algorithm: str = "wsrl rollout (TD3 expert or scripted, with noise)") -> None:
     """Write the demonstrations as the Minari dataset `target` (a directory), atomically: it is built under a
     private root and moved into place, so a killed job leaves no half-written dataset."""
     import gymnasium as gym
@@ -58,6 +74,7 @@ def write_dataset(arrays: dict, env, env_id: str, level: str, description: str, 
 
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
+    name = dataset_name or dataset_id(env_id, level)
     obs_dim = arrays["obs"].shape[1]
     buffers = [EpisodeBuffer(id=e["id"], observations=e["observations"], actions=e["actions"], rewards=e["rewards"],
                              terminations=e["terminations"], truncations=e["truncations"], infos={})
@@ -69,12 +86,12 @@ def write_dataset(arrays: dict, env, env_id: str, level: str, description: str, 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # (Minari warns of every optional field left empty)
             minari.create_dataset_from_buffers(
-                dataset_id(env_id, level), buffers, env=env.spec,
+                name, buffers, env=env.unwrapped.spec,  # (the registered env: without wsrl's wrappers)
                 observation_space=gym.spaces.Box(-np.inf, np.inf, (obs_dim,), np.float32),
-                action_space=env.action_space, algorithm_name="wsrl rollout (TD3 expert or scripted, with noise)",
+                action_space=env.action_space, algorithm_name=algorithm,
                 author="wsrl", author_email="-", code_permalink="wsrl/stages/rollout.py", description=description,
                 ref_min_score=ref_min_score, ref_max_score=ref_max_score, num_episodes_average_score=len(buffers))
-        built = root / dataset_id(env_id, level)
+        built = root / name
         if target.exists():
             shutil.rmtree(target)
         os.replace(built, target)
@@ -101,8 +118,11 @@ class Demonstrations:
 def dataset_dir(config: dict, source: str) -> Path:
     """The directory of a dataset source: a path as configured, else its id under MINARI_DATASETS_PATH (or,
     when that is unset, the study's own data/minari)."""
-    name = config["behaviour"][source]["dataset"]
-    if Path(name).is_dir() or "/" in name and Path(name).exists():
+    entry = config["behaviour"][source]
+    name = entry["dataset"]
+    if entry.get("make"):  # the study's own
+        return Path(grid.MADE_DATASET.format(env=entry["env"], source=source))
+    if Path(name).is_dir():
         return Path(name)
     return Path(os.environ.get("MINARI_DATASETS_PATH", DATASETS)) / name
 

@@ -20,11 +20,13 @@ from wsrl import grid, methods
 
 # (obs, action) of each env as the agent sees it (tests check them against the envs).
 ENV_DIMS = {"HalfCheetah-v5": (17, 6), "Hopper-v5": (11, 3), "Ant-v5": (105, 8), "Humanoid-v5": (348, 17),
-            "FetchPush-v4": (28, 4), "FetchSlide-v4": (28, 4), "FetchPickAndPlace-v4": (28, 4)}
+            "FetchPush-v4": (28, 4), "FetchSlide-v4": (28, 4), "FetchPickAndPlace-v4": (28, 4),
+            "LunarLanderContinuous-v3": (8, 2)}
 EPISODE_STEPS = {"FetchPush-v4": 100, "FetchSlide-v4": 100, "FetchPickAndPlace-v4": 100}  # MuJoCo tasks: 1000
 # Seconds per env step, 1 thread (protocol: MuJoCo tasks; measured here: Fetch, 20 substeps per step).
 ENV_STEP_SECONDS = {"HalfCheetah-v5": 50e-6, "Hopper-v5": 100e-6, "Ant-v5": 210e-6, "Humanoid-v5": 240e-6,
-                    "FetchPush-v4": 1.9e-3, "FetchSlide-v4": 2.3e-3, "FetchPickAndPlace-v4": 1.3e-3}
+                    "FetchPush-v4": 1.9e-3, "FetchSlide-v4": 2.3e-3, "FetchPickAndPlace-v4": 1.3e-3,
+                    "LunarLanderContinuous-v3": 100e-6}
 REFERENCE_DIMS, REFERENCE_HIDDEN, REFERENCE_BATCH = (17, 6), (256, 256), 256
 
 # Seconds per 1,000 policy-phase steps of each method on HalfCheetah-v5 at the reference sizes, measured

@@ -70,6 +70,11 @@ def bc(config: dict, env: str) -> dict:
 
 
 @_canonical
+def make_dataset(config: dict, env: str, source: str) -> dict:
+    return {**_runtime(config, env), "make": config["behaviour"][source]["make"]}
+
+
+@_canonical
 def bc_source(config: dict, env: str, source: str) -> dict:
     """BC on a dataset source: the bc settings and the dataset's content (a changed dataset reruns the BC)."""
     from wsrl import minari_io

@@ -60,6 +60,20 @@ rule rollout:
         "python -m wsrl rollout --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
 
 
+rule make_dataset:
+    """A dataset source the study makes itself (config.behaviour.<source>.make): imperfect demonstrations."""
+    output:
+        directory(grid.MADE_DATASET),
+    params:
+        settings=lambda w: settings.make_dataset(STUDY, w.env, w.source),
+    log:
+        log_file("make_dataset/{env}/{source}"),
+    resources:
+        **job_resources("rollout"),
+    shell:
+        "python -m wsrl make-dataset --env {wildcards.env} --source {wildcards.source} > {log} 2>&1"
+
+
 rule bc_source:
     """Behaviour cloning on a dataset source of config.behaviour (a Minari dataset): its behavioural actor."""
     input:

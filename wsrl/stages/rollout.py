@@ -34,21 +34,6 @@ def expert_policy(config: dict, env_id: str, level: str, spec, device):
     return act, path
 
 
-def random_policy_return(env, seed: int, episodes: int) -> float:
-    """Mean return of uniform-random actions (the dataset's reference minimum), seeded apart from the demos."""
-    rng = np.random.default_rng([seed, 13])
-    returns = []
-    for reset_seed in np.random.SeedSequence([seed, 14]).generate_state(episodes):
-        env.reset(seed=int(reset_seed))
-        total, done = 0.0, False
-        while not done:
-            action = rng.uniform(env.action_space.low, env.action_space.high).astype(np.float32)
-            _, reward, terminated, truncated, _ = env.step(action)
-            total, done = total + reward, terminated or truncated
-        returns.append(total)
-    return float(np.mean(returns))
-
-
 def run(config: dict, env_id: str, level: str) -> None:
     device = setup_torch(config)
     env, spec = make_training_env(config, env_id)
@@ -87,7 +72,7 @@ def run(config: dict, env_id: str, level: str) -> None:
     with writing(out) as tmp:
         with open(tmp, "wb") as handle:  # np.savez would append ".npz" to a bare temp name
             np.savez_compressed(handle, **arrays, expert=np.asarray(expert_name))
-    random_return = random_policy_return(env, seed, episodes=10)
+    random_return = minari_io.random_policy_return(env, seed, episodes=10)
     minari_io.write_dataset(
         arrays, env, env_id, level, target=minari_io.dataset_path(env_id, level),
         description=f"wsrl demonstrations: {episodes} episodes of the {env_id} expert at level {level} ({expert_name}) "
