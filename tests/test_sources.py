@@ -26,7 +26,7 @@ ENV = "HalfCheetah-v5"
 
 def _config(**behaviour) -> dict:
     config = study_config.load_files([SMOKE_CONFIG])
-    config["behaviour"] = behaviour
+    config["behaviour"] = {**config["behaviour"], **behaviour}
     config["envs"][ENV]["sources"] = ["bc", *behaviour]
     return study_config.validate(config)
 
@@ -113,7 +113,7 @@ def _actor_file(tmp_path: Path, hidden=(32, 32), scale=1.0, wrap=True) -> str:
     ("missing", "not found"),
     ("hidden", "does not fit a wsrl actor of obs 17, action 6, hidden [32, 32]"),
     ("bounds", "its actions leave the env's bounds"),
-    ("not-torch", "is not a torch state dict"),
+    ("not-torch", "is neither a TorchScript module nor a torch state dict"),
 ])
 def test_a_bad_actor_file_is_refused_naming_it_and_what_is_wrong(tmp_path, case, message):
     path = {"missing": lambda: str(tmp_path / "none.pt"), "hidden": lambda: _actor_file(tmp_path, hidden=(16, 16)),
@@ -123,6 +123,34 @@ def test_a_bad_actor_file_is_refused_naming_it_and_what_is_wrong(tmp_path, case,
     with pytest.raises(CheckpointError, match=r"actor file .* \(config.behaviour.mine.file\)") as info:
         load_user_actor(config, "mine", env_spec(make_env(ENV, 20)))
     assert message in str(info.value)
+
+
+def test_a_torchscript_actor_becomes_the_agents_actor_and_trains(tmp_path):
+    """A TorchScript π_β (obs -> action): checked like a state dict, then adopted as the agent's actor (and its
+    target), which updates through autograd."""
+    from helpers import td3_config
+    from wsrl.buffer import Batch
+    from wsrl.td3 import TD3
+
+    spec = env_spec(make_env(ENV, 20))
+    scripted = torch.jit.script(Actor(spec.obs_dim, spec.act_dim, [32, 32], spec.action_low, spec.action_high))
+    path = tmp_path / "actor_ts.pt"
+    torch.jit.save(scripted, str(path))
+    config = _config(mine={"kind": "actor", "env": ENV, "file": str(path)})
+    module = load_user_actor(config, "mine", spec)
+    assert isinstance(module, torch.jit.ScriptModule)
+    agent = TD3(spec, td3_config(batch_size=16, hidden_sizes=(32, 32)), "cpu", seed=0)
+    agent.adopt_actor(module)
+    before = [p.clone() for p in agent.actor.parameters()]
+    g = torch.Generator().manual_seed(0)
+    for _ in range(2):
+        agent.update(Batch(torch.randn(16, 17, generator=g), torch.rand(16, 6, generator=g) * 2 - 1,
+                           torch.randn(16, generator=g), torch.randn(16, 17, generator=g), torch.ones(16)), True)
+    assert any(not torch.equal(a, b) for a, b in zip(before, agent.actor.parameters()))
+    broken = torch.jit.script(Actor(spec.obs_dim, 3, [32, 32], spec.action_low[:3], spec.action_high[:3]))
+    torch.jit.save(broken, str(path))
+    with pytest.raises(CheckpointError, match=r"its actions have shape \(3,\), the env's 6"):
+        load_user_actor(config, "mine", spec)
 
 
 def test_an_actor_file_holding_the_state_dict_itself_loads(tmp_path):

@@ -328,6 +328,14 @@ class TD3:
         self.actor.load_state_dict(actor_state)
         self.actor_target.load_state_dict(actor_state)
 
+    def adopt_actor(self, module: torch.nn.Module) -> None:
+        """Warm start from a network that is not a wsrl actor (a user's TorchScript π_β): it becomes the actor
+        (and, copied, its target), with a fresh optimiser; its backward pass is autograd's."""
+        self.actor = module.to(self.device).train()
+        self.actor_target = copy.deepcopy(self.actor)  # (used under no_grad only: a ScriptModule's flags stay)
+        self.actor_params = [p for p in self.actor.parameters() if p.requires_grad]
+        self.actor_opt = torch.optim.Adam(self.actor_params, lr=self.actor_lr, fused=True)
+
     def load_critic(self, expert_state: dict) -> None:
         """Warm start with the expert's critic, its target network and its optimiser state."""
         for name in ("critic", "critic_target", "critic_opt"):

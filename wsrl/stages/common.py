@@ -5,6 +5,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import platform
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -133,40 +134,74 @@ def file_sha256(path: str | Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def load_user_actor(config: dict, source: str, spec: EnvSpec, resume=None) -> dict:
-    """A user's actor file (config.behaviour, kind actor), checked: a state dict of wsrl.nets.Actor at
-    td3.hidden_sizes (or {"actor": state dict}) whose actions on the evaluation envs' reset states are finite
-    and within the env's bounds. Its SHA-256 is an input of the run (its provenance)."""
+def _torchscript(path: Path):
+    """The TorchScript module in `path`, or None when it holds none (torch warns that TorchScript is deprecated)."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            return torch.jit.load(str(path), map_location="cpu")
+    except Exception:
+        return None
+
+
+def load_user_actor(config: dict, source: str, spec: EnvSpec, resume=None) -> dict | torch.nn.Module:
+    """A user's actor file (config.behaviour, kind actor), checked: a TorchScript module (obs -> action), or a
+    state dict of wsrl.nets.Actor at td3.hidden_sizes (or {"actor": state dict}), whose actions on the
+    evaluation envs' reset states have the env's action shape, are finite and within the env's bounds. Returns
+    the state dict, or the TorchScript module itself (it becomes the agent's actor). Its SHA-256 is an input
+    of the run (its provenance)."""
     path = Path(config["behaviour"][source]["file"])
     where = f"actor file {path} (config.behaviour.{source}.file)"
     if not path.is_file():
         raise CheckpointError(f"{where} not found")
-    try:
-        raw = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise CheckpointError(f"{where} is not a torch state dict ({type(exc).__name__}: {exc}); save "
-                              f"{{'actor': actor.state_dict()}} of a wsrl.nets.Actor (a TorchScript module is not "
-                              f"supported)") from exc
-    state = raw.get("actor", raw) if isinstance(raw, dict) else raw
-    hidden = list(config["td3"]["hidden_sizes"])
-    actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high)
-    try:
-        actor.load_state_dict(state)
-    except (RuntimeError, TypeError, AttributeError) as exc:
-        raise CheckpointError(f"{where} does not fit a wsrl actor of obs {spec.obs_dim}, action {spec.act_dim}, hidden "
-                              f"{hidden} (config.td3.hidden_sizes): {exc}") from exc
+    module = _torchscript(path)
+    if module is None:
+        try:
+            raw = torch.load(path, map_location="cpu", weights_only=True)
+        except Exception as exc:
+            raise CheckpointError(f"{where} is neither a TorchScript module nor a torch state dict "
+                                  f"({type(exc).__name__}: {exc}); save torch.jit.script(actor) or "
+                                  f"{{'actor': actor.state_dict()}} of a wsrl.nets.Actor") from exc
+        state = raw.get("actor", raw) if isinstance(raw, dict) else raw
+        hidden = list(config["td3"]["hidden_sizes"])
+        module = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high)
+        try:
+            module.load_state_dict(state)
+        except (RuntimeError, TypeError, AttributeError) as exc:
+            raise CheckpointError(f"{where} does not fit a wsrl actor of obs {spec.obs_dim}, action {spec.act_dim}, "
+                                  f"hidden {hidden} (config.td3.hidden_sizes): {exc}") from exc
     env = make_env(spec.env_id, grid.max_episode_steps(config, spec.env_id))
     states = np.array([env.reset(seed=s)[0] for s in eval_seeds(0, config["evaluation"]["episodes"])], np.float32)
     env.close()
-    with torch.no_grad():
-        actions = actor(torch.as_tensor(states)).numpy()
+    try:
+        with torch.no_grad():
+            actions = np.asarray(module(torch.as_tensor(states)).detach().float().numpy())
+    except Exception as exc:
+        raise CheckpointError(f"{where}: it fails on a batch of {spec.env_id} observations [{len(states)}, "
+                              f"{spec.obs_dim}] ({type(exc).__name__}: {exc})") from exc
+    if actions.shape != (len(states), spec.act_dim):
+        raise CheckpointError(f"{where}: its actions have shape {actions.shape[1:]}, the env's {spec.act_dim}")
     if not np.isfinite(actions).all():
         raise CheckpointError(f"{where}: its actions on the evaluation envs' reset states are not finite")
     if (actions < spec.action_low - 1e-6).any() or (actions > spec.action_high + 1e-6).any():
         raise CheckpointError(f"{where}: its actions leave the env's bounds [{spec.action_low}, {spec.action_high}]")
     if resume is not None:
         resume.depends_on(path, file_sha256(path))
-    return actor.state_dict()
+    return module.state_dict() if isinstance(module, Actor) else module
+
+
+def start_from_behaviour(agent, config: dict, env_id: str, level: str, source: str, spec: EnvSpec, resume=None,
+                         method: str | None = None) -> None:
+    """The agent's actor becomes π_β: its weights loaded (a wsrl actor), or the module itself (TorchScript;
+    the methods that build π_β into another network, perturbation and PPO, need a wsrl actor)."""
+    behaviour = load_behavioural_actor(config, env_id, level, source, spec, resume)
+    if isinstance(behaviour, torch.nn.Module):
+        if method is not None and (methods.get(method).changes_pretraining or methods.get(method).runner):
+            raise StageError(f"{method} builds π_β into its own network and needs a wsrl actor's state dict; "
+                             f"config.behaviour.{source}.file is a TorchScript module")
+        agent.adopt_actor(behaviour)
+    else:
+        agent.load_actor(behaviour)
 
 
 def load_actor_state(path: str | Path, spec: EnvSpec, config: dict, what: str, resume=None) -> dict:

@@ -14,14 +14,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import torch
+
 from wsrl import grid, methods, settings
 from wsrl.divergence import Diverged
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
 from wsrl.loop import FORK_STREAM, START_STREAM, OffPolicyRun, Phases
 from wsrl.resume import Resume
-from wsrl.stages.common import (behavioural_actor_path, build_agent, handle_divergence, load_behavioural_actor,
-                                make_training_env, new_off_policy_run, record_config, setup_torch)
+from wsrl.stages.common import (StageError, behavioural_actor_path, build_agent, handle_divergence,
+                                load_behavioural_actor, make_training_env, new_off_policy_run, record_config,
+                                setup_torch, start_from_behaviour)
 from wsrl.tables import curve_frame
 
 
@@ -36,7 +39,7 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
                     {"stage": "pretrain", **identity})
     env, spec = make_training_env(config, env_id)
     agent = build_agent(method, grid.parse_alpha(alpha_tag), spec, config, device, seed)
-    agent.load_actor(load_behavioural_actor(config, env_id, level, source, spec, resume))
+    start_from_behaviour(agent, config, env_id, level, source, spec, resume, method)
     run = new_off_policy_run(config, env_id, seed, agent, env, Phases.warm_start(config["phases"]), label=label)
     if methods.CRITIC in loads:
         path = grid.snapshot_path(env_id, level)
@@ -88,6 +91,9 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
         if runner is not None:  # not a TD3 variant: the method runs every phase itself
             env, spec = make_training_env(config, env_id)
             actor_state = load_behavioural_actor(config, env_id, level, source, spec, resume)
+            if isinstance(actor_state, torch.nn.Module):
+                raise StageError(f"{method} builds π_β into its own network and needs a wsrl actor's state dict; "
+                                 f"config.behaviour.{source}.file is a TorchScript module")
             rows = runner(grid.method_options(config, method), hidden_sizes=list(config["td3"]["hidden_sizes"]),
                           phases=Phases.warm_start(config["phases"]), eval_every=config["evaluation"]["every_steps"],
                           env=env, spec=spec, evaluator=Evaluator.for_run(config, env_id, seed),
@@ -131,7 +137,7 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
     agent = build_agent(key.method, grid.parse_alpha(key.alpha), spec, config, device, key.seed)
     agent.precision = config["precision"]  # the policy phase's (the pretraining ran fp32)
     # Methods may keep a frozen copy of the behavioural actor.
-    agent.load_actor(load_behavioural_actor(config, key.env, key.level, key.source, spec, resume))
+    start_from_behaviour(agent, config, key.env, key.level, key.source, spec, resume, key.method)
     actor_path = behavioural_actor_path(config, key.env, key.level, key.source)[0]
     if checkpoint.get("inputs", {}).get(actor_path) != resume.inputs[actor_path]:
         raise CheckpointError(f"pretraining checkpoint {path} was made from another behavioural actor than "
