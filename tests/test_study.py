@@ -105,7 +105,7 @@ def test_td3_runs_and_expert_snapshots(smoke_study, smoke_config):
             random_steps = smoke_config["td3"]["random_steps"]
             assert (curve.loc[curve["step"] <= random_steps, "phase"] == "collection").all()
             assert (smoke_study / grid.TD3_DIR.format(env=env, seed=seed) / "config.yaml").is_file()
-        if grid.is_scripted(smoke_config, env):
+        if not grid.has_td3_expert(smoke_config, env):
             continue
         expert_seed = grid.expert_seed(smoke_config, env)
         for level, tag in zip(smoke_config["envs"][env]["expert"]["levels"], grid.levels(smoke_config, env)):
@@ -375,8 +375,8 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
     assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
     with_critic = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3_q"}
-    front = table[(table["claim"] == "d") & [p in with_critic for p in zip(table["env"], table["expert_level"],
-                                                                          table["source"])]]
+    in_panel_with_critic = np.array([p in with_critic for p in zip(table["env"], table["expert_level"], table["source"])])
+    front = table[(table["claim"] == "d") & in_panel_with_critic]
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
     text = (smoke_study / grid.FINDINGS_MD).read_text()

@@ -270,9 +270,9 @@ def _check_semantics(config: dict) -> None:
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
                 problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")
+    # A behaviour entry is a definition, like a method's settings: one that no env lists among its
+    # sources (a study sliced to fewer envs) is checked for form here and otherwise unused.
     for name, external in config["behaviour"].items():
-        if external["env"] not in config["envs"]:
-            problems.append(f"config.behaviour.{name}.env: {external['env']!r} is not in config.envs")
         made = f"wsrl/{external['env']}/{name}-v0"
         if external.get("make") and external["dataset"] != made:
             problems.append(f"config.behaviour.{name}.dataset: the study makes this dataset (make:), so it is "
