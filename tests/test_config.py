@@ -78,3 +78,43 @@ def test_dry_run_plans_the_whole_grid(tmp_path, name):
             counts[parts[0]] = int(parts[1])
     assert counts["warmstart"] == len(runs)
     assert counts["pretrain"] == len({k.pretrain_checkpoint for k in runs} - {None})
+
+
+# --- settings that would waste a study, and YAML's quirks: refused before any job, naming the key ----------
+def _load_error(tmp_path, override: str) -> str:
+    path = tmp_path / "override.yaml"
+    path.write_text(override)
+    with pytest.raises(study_config.ConfigError) as info:
+        study_config.load([REPO / "config" / "smoke.yaml", path])
+    return str(info.value)
+
+
+@pytest.mark.parametrize("override, message", [
+    # an evaluation interval that does not divide the run: every run would train, then no table could use it
+    ("evaluation: {every_steps: 700}\nphases: {collection_steps: 700, critic_only_steps: 700, total_steps: 2000}\n",
+     "config.evaluation.every_steps (700) must divide config.phases.total_steps (2000)"),
+    ("td3: {batch_size: 32.0}\n", "config.td3.batch_size: 32.0 is not of type 'integer'; 32.0 is a float: write 32"),
+    ("td3: {hidden_sizes: [32.0, 32]}\n", "config.td3.hidden_sizes[0]: 32.0 is not of type 'integer'; 32.0 is a "
+                                          "float: write 32"),
+    ("seeds: [0.0, 1.0]\n", "config.seeds[0]: 0.0 is not of type 'integer'; 0.0 is a float: write 0"),
+    ("td3: {actor_lr: 1.0e30}\n", "config.td3.actor_lr: '1.0e30' is not of type 'number'; YAML reads '1.0e30' as a "
+                                  "string (an exponent needs a dot and a sign in YAML 1.1): write 1.0e+30"),
+    ("td3: {buffer_size: 1000000000000}\n", "config.td3.buffer_size: 1000000000000 is above the largest accepted "
+                                            "value; write at most 100000000"),
+    ("phases: {total_steps: 1000000000000}\n", "config.phases.total_steps: 1000000000000 is above the largest "
+                                               "accepted value; write at most 1000000000"),
+    ("td3: {actor_lr: 1.0e-3}\ntd3: {critic_lr: 1.0e-3}\n", "key 'td3' appears twice in one mapping (lines 1 and 2)"),
+])
+def test_wasteful_settings_and_yaml_quirks_are_refused_naming_the_key(tmp_path, override, message):
+    assert message in _load_error(tmp_path, override)
+
+
+def test_the_cli_refuses_a_quirk_with_exit_2(tmp_path):
+    import subprocess
+    import sys
+
+    path = tmp_path / "override.yaml"
+    path.write_text("td3: {batch_size: 32.0}\n")
+    result = subprocess.run([sys.executable, "-m", "wsrl", "check-config", "--config",
+                             str(REPO / "config" / "smoke.yaml"), str(path)], capture_output=True, text=True, cwd=REPO)
+    assert result.returncode == 2 and "32.0 is a float: write 32" in result.stderr

@@ -251,7 +251,8 @@ def test_close_alphas_get_distinct_exact_paths(smoke, tmp_path):
     tags = grid.alpha_tags(config, "ccl_pqd")
     assert tags == ["0.01", "0.0100000001"] and [float(t) for t in tags] == [0.01, 0.0100000001]
     runs = [k for k in grid.warmstart_runs(config) if k.method == "ccl_pqd"]
-    assert len({k.curve for k in runs}) == len(runs) == 2 * 3 * len(config["seeds"])
+    panels = {(k.env, k.level, k.source) for k in runs}
+    assert len({k.curve for k in runs}) == len(runs) == 2 * len(panels) * len(config["seeds"])
     planned = _planned(tmp_path, config)
     assert planned["warmstart"] == len(grid.warmstart_runs(config))
 

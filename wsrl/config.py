@@ -158,6 +158,8 @@ def _describe(error: jsonschema.ValidationError) -> str:
                 return _describe(sub)
         kinds = [b["properties"]["kind"]["const"] for b in error.validator_value]
         return f"{where}.kind must be one of {kinds} (got {kind!r})"
+    if error.validator == "maximum":
+        return f"{where}: {error.instance!r} is above the largest accepted value; write at most {error.validator_value}"
     return f"{where}: {error.message}"
 
 
