@@ -217,3 +217,17 @@ def test_with_no_effect_no_rule_says_supported_in_more_than_5_percent_of_studies
     null_lines = {name: share for name, share in shares.items() if verdict_rules.is_null_line(name)}
     assert {name.split(":")[0].split(" ")[0] for name in null_lines} == {"a", "b1", "b2", "c", "d", "e", "f", "g"}
     assert all(share <= 0.05 for share in null_lines.values()), null_lines
+
+
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_findings_of_a_bf16_study_say_they_are_not_the_papers_claims_tested(precision):
+    """bf16 is not measured equivalent to fp32: findings.md says so above its claims, fp32's says nothing."""
+    from helpers import SMOKE_CONFIG
+    from wsrl import config as study_config
+    from wsrl.stages.findings import markdown
+    from wsrl.tables import FINDINGS, typed_frame
+
+    config = study_config.load([SMOKE_CONFIG])
+    config["precision"] = precision
+    text = markdown(typed_frame([], FINDINGS), config)
+    assert ("**precision: bf16.**" in text and "not tests of the paper's claims" in text) == (precision == "bf16")

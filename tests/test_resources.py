@@ -82,3 +82,17 @@ def test_runtime_grows_with_the_run_and_cuda_asks_for_a_gpu(smoke_config):
     assert "gpu" not in resources.rule_resources(cuda, "aggregate", {})
     threads = {**copy.deepcopy(smoke_config), "torch_threads": 4}
     assert resources.rule_resources(threads, "warmstart", wildcards)["cpus_per_task"] == 4
+
+
+def test_a_studys_core_hours_add_up_its_jobs():
+    from helpers import REPO
+    from wsrl import config as study_config
+
+    paper = study_config.load([REPO / "config" / "paper.yaml"])
+    hours = resources.study_core_hours(paper)
+    assert set(hours) == {"train_expert", "td3_baseline", "pretrain", "warmstart"} and min(hours.values()) > 0
+    runs = grid.warmstart_runs(paper)
+    one = resources.job_seconds(paper, "warmstart", {"env": runs[0].env, "method": runs[0].method}) / 3600
+    assert one < hours["warmstart"] <= len(runs) * max(
+        resources.job_seconds(paper, "warmstart", {"env": k.env, "method": k.method}) for k in runs) / 3600
+    assert hours["warmstart"] > sum(h for rule, h in hours.items() if rule != "warmstart")

@@ -55,6 +55,14 @@ def check_config(config: dict) -> None:
     baselines = sum(len(grid.baseline_seeds(config, env)) for env in config["envs"])
     print(f"config OK: {len(runs)} warm-start runs, {len(grid.expert_levels(config))} experts, {baselines} "
           f"TD3-from-scratch baseline runs")
+    from wsrl.resources import study_core_hours
+
+    hours = study_core_hours(config)
+    def number(h: float) -> str:
+        return f"{h:,.1f}" if h >= 10 else f"{h:.2f}"
+
+    print(f"cost model (README \"Runtimes\"): ~{number(sum(hours.values()))} core-hours: "
+          + ", ".join(f"{rule} {number(h)}" for rule, h in hours.items()))
 
 
 def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:

@@ -38,6 +38,10 @@ CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 polic
 ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes
 PROCESS_MB = 600  # python, torch, MuJoCo, gymnasium: the peak RSS of a smoke job is 340-440 MB
 ENV_MB = 20  # one evaluation env (Fetch holds the most)
+# Those measurements predate the hand-derived backward passes (wsrl/nets.py): benchmarks/td3_update.py
+# --before, the median of 22 paired rows (11 methods, two runs, update by hand / by autograd) is 1.07x, applied
+# to the update's share of every off-policy method (PPO's update is its own).
+HAND_BACKWARD_SPEEDUP = 1.07
 UNKNOWN_METHOD_SECONDS_PER_1K = max(POLICY_SECONDS_PER_1K.values())  # a method added later, until measured
 
 
@@ -72,7 +76,8 @@ REFERENCE_ENV_SECONDS = (1 + 10 * 1000 / 5000) * ENV_STEP_SECONDS["HalfCheetah-v
 def _policy_update_seconds(config: dict, env: str, method: str) -> float:
     """An update's seconds for `method` at this config and env (the measurement less its env and acting time)."""
     measured = POLICY_SECONDS_PER_1K.get(method, UNKNOWN_METHOD_SECONDS_PER_1K) / 1000
-    return max(measured - REFERENCE_ENV_SECONDS - ACTING_SECONDS, 0.0) * _scale(config, env)
+    speedup = 1.0 if method in methods.registry() and methods.get(method).runner is not None else HAND_BACKWARD_SPEEDUP
+    return max(measured - REFERENCE_ENV_SECONDS - ACTING_SECONDS, 0.0) / speedup * _scale(config, env)
 
 
 def run_seconds(config: dict, env: str, method: str | None, collection: int, critic_only: int, policy: int,
@@ -155,3 +160,17 @@ def rule_resources(config: dict, rule: str, wildcards: dict) -> dict:
     values = {"runtime": runtime_minutes(config, rule, wildcards), "mem_mb": mem_mb(config, rule, wildcards),
               "cpus_per_task": config["torch_threads"], "gpu": 1}
     return {name: values[name] for name in resource_names(config, rule)}
+
+
+def study_core_hours(config: dict) -> dict[str, float]:
+    """The cost model's core-hours of a whole study by rule (safety factor 1; experts at their max_steps
+    budget, an upper bound), for planning: printed by `python -m wsrl check-config`."""
+    hours = {"train_expert": sum(job_seconds(config, "train_expert", {"env": env, "level": level})
+                                 for env, level in grid.expert_levels(config)),
+             "td3_baseline": sum(job_seconds(config, "td3_baseline", {"env": k.env}) for k in grid.baseline_runs(config))}
+    runs = grid.warmstart_runs(config)
+    pretrainings = {k.pretrain_checkpoint: k for k in runs if k.pretrain_checkpoint is not None}
+    hours["pretrain"] = sum(job_seconds(config, "pretrain", {"env": k.env, "pretrain": k.pretrain})
+                            for k in pretrainings.values())
+    hours["warmstart"] = sum(job_seconds(config, "warmstart", {"env": k.env, "method": k.method}) for k in runs)
+    return {rule: seconds / 3600 for rule, seconds in hours.items()}

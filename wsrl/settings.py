@@ -130,7 +130,7 @@ def findings(config: dict) -> dict:
     # The diagnosed runs as a set (sorted): claim g pairs their percentiles by seed, in no order.
     diagnosed = sorted((run.fields for run in grid.diagnosed_runs(config)), key=lambda f: json.dumps(f, sort_keys=True))
     return {**aggregate(config), "statistics": config["statistics"], "findings": config["findings"],
-            "diagnosed": diagnosed}
+            "diagnosed": diagnosed, "precision": config["precision"]}
 
 
 @_canonical

@@ -140,7 +140,13 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
              "with `basic` or `BCa` a verdict may differ from what the printed interval suggests. `coverage` is "
              "the share of simulated studies with a known answer in which an interval of this method and seed "
              "count covered the truth (benchmarks/interval_coverage.py; \"–\": not measured). A run that "
-             "diverged is no evidence: it is left out and counted (`diverged`).", "", "## The claims", ""]
+             "diverged is no evidence: it is left out and counted (`diverged`).", ""]
+    if config["precision"] != "fp32":
+        # bf16 is offered for speed only as far as it is measured equivalent, and that is not yet measured.
+        lines += [f"**precision: {config['precision']}.** The warm-start runs' policy phase ran its matrix products "
+                  f"in {config['precision']}, which is not measured equivalent to fp32 (README \"Benchmarks\"): "
+                  "these verdicts are this precision's, not tests of the paper's claims.", ""]
+    lines += ["## The claims", ""]
     for claim_id, claim in CLAIMS.items():
         lines.append(f"* **{claim_id}: {claim.statement}.** Paper: {claim.quote}. Rule: {claim.rule.format(**values)}.")
     lines += ["", "## Findings", "",
