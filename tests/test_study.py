@@ -375,7 +375,8 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
     assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
     with_critic = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3_q"}
-    in_panel_with_critic = np.array([p in with_critic for p in zip(table["env"], table["expert_level"], table["source"])])
+    panels_of_rows = zip(table["env"], table["expert_level"], table["source"])
+    in_panel_with_critic = np.array([p in with_critic for p in panels_of_rows])
     front = table[(table["claim"] == "d") & in_panel_with_critic]
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()

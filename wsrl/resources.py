@@ -167,7 +167,8 @@ def study_core_hours(config: dict) -> dict[str, float]:
     budget, an upper bound), for planning: printed by `python -m wsrl check-config`."""
     hours = {"train_expert": sum(job_seconds(config, "train_expert", {"env": env, "level": level})
                                  for env, level in grid.expert_levels(config)),
-             "td3_baseline": sum(job_seconds(config, "td3_baseline", {"env": k.env}) for k in grid.baseline_runs(config))}
+             "td3_baseline": sum(job_seconds(config, "td3_baseline", {"env": k.env})
+                                 for k in grid.baseline_runs(config))}
     runs = grid.warmstart_runs(config)
     pretrainings = {k.pretrain_checkpoint: k for k in runs if k.pretrain_checkpoint is not None}
     hours["pretrain"] = sum(job_seconds(config, "pretrain", {"env": k.env, "pretrain": k.pretrain})
