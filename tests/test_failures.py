@@ -452,3 +452,51 @@ def test_json_reports_are_valid_json_whatever_the_numbers(tmp_path):
     assert json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} is not JSON")) == {
         "return_mean": None, "success_rate": None, "ok": 1.5}
     assert np.isfinite(json.loads(text)["ok"])
+
+
+# --- 6. an expert seed that cannot reach its level: the next candidate, and a plateau stopped early ---------
+def _candidates_config(smoke: dict, seeds: list[int], level: float, max_steps: int, plateau: int | None = None):
+    config = copy.deepcopy(smoke)
+    config["envs"] = {"HalfCheetah-v5": {**config["envs"]["HalfCheetah-v5"], "methods": ["ws_td3"]}}
+    expert = config["envs"]["HalfCheetah-v5"]["expert"]
+    expert.pop("seed")
+    expert.update(seeds=seeds, levels=[level], max_steps=max_steps)
+    if plateau is not None:
+        expert["plateau_evaluations"] = plateau
+    config["diagnostics"]["envs"] = []
+    return config
+
+
+def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
+    """Smoke size: seed 0 stays below 10 within 6,000 steps (its best by 8,000 is 5.2), seed 1 passes 10: the
+    expert is seed 1's run, its provenance says why seed 0 was passed over, and no candidate's state is left."""
+    config = _candidates_config(smoke, seeds=[0, 1], level=10, max_steps=6000)
+    result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--level", "10")
+    assert result.returncode == 0, result.stderr
+    assert re.search(r"seed 0: stopped by the budget at step 6000, best evaluation return -?\d+\.\d at step \d+; "
+                     r"trying the next candidate", result.stdout), result.stdout[-2000:]
+    assert "reached level 10 with seed 1" in result.stdout
+    snapshot = torch.load(tmp_path / grid.snapshot_path("HalfCheetah-v5", "10"), weights_only=False)
+    assert snapshot["seed"] == 1 and snapshot["return_mean"] >= 10
+    recorded = yaml.safe_load((tmp_path / grid.recorded_config(grid.EXPERT_DIR.format(env="HalfCheetah-v5",
+                                                                                       level="10"))).read_text())
+    assert recorded["arguments"]["seed"] == 1
+    assert [(c["seed"], c["stopped"]) for c in recorded["arguments"]["candidates"]] == [(0, "budget"), (1, "reached")]
+    curve = pd.read_parquet(tmp_path / grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="10"))
+    assert (curve["seed"] == 1).all() and curve["step"].iloc[-1] == snapshot["step"]
+    assert not any((tmp_path / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="10")).glob("seed*"))
+
+
+def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke, tmp_path):
+    """Seed 2 at smoke size never beats its first evaluation: with plateau_evaluations 5 (evaluations every 300
+    steps) it stops at step 1,500 of a 40,000-step budget; a rerun continues its kept state and stops again."""
+    config = _candidates_config(smoke, seeds=[2], level=1000, max_steps=40000, plateau=5)
+    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "1000")
+    message = (r"level\(s\) \['1000'\] not reached within config.envs.HalfCheetah-v5.expert.max_steps = 40000 steps "
+               r"by candidate seed\(s\) \[2\] \(seed 2: stopped by a plateau at step 1500, best evaluation return "
+               r"-?\d+\.\d at step 0\)")
+    first = _wsrl(tmp_path, config, *args)
+    assert first.returncode == 2 and re.search(message, first.stderr), first.stderr
+    again = _wsrl(tmp_path, config, *args)
+    assert again.returncode == 2 and re.search(message, again.stderr), again.stderr
+    assert "resuming from step 1500" in again.stdout

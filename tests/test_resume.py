@@ -188,7 +188,8 @@ def test_a_killed_expert_run_resumes_bit_identical(references, tmp_path, how):
     resumed = tmp_path / "resumed"
     resumed.mkdir()
     directory = Path(grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="5"))
-    _interrupt(resumed, config, args, resumed / directory / RESUME_DIR, how, seed=11)
+    candidate = Path(grid.expert_candidate_dir("HalfCheetah-v5", "5", grid.expert_seed(config, "HalfCheetah-v5")))
+    _interrupt(resumed, config, args, resumed / candidate / RESUME_DIR, how, seed=11)
     curve = Path(grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="5"))
     pd.testing.assert_frame_equal(_curve(resumed / curve), _curve(reference / curve))
     for path in _expert_files("5"):

@@ -9,6 +9,7 @@ Needs the local cluster of profiles/slurm/local-cluster.sh (`.ci/run` starts it)
 from __future__ import annotations
 
 import os
+import signal
 import shutil
 import subprocess
 import sys
@@ -66,9 +67,9 @@ def slice_config(tmp_path_factory) -> Path:
 KILLED = grid.RunKey("HalfCheetah-v5", "5", "bc", "ccl_pqd", "0.01", 0)
 
 
-def _job_of(run: grid.RunKey) -> str | None:
-    """The SLURM job id of the task running `run` (the local cluster's node is this machine: the stage's
-    process carries it in its environment, whether the job is an array task or not)."""
+def _job_of(run: grid.RunKey) -> tuple[str, int] | None:
+    """The SLURM job id of the task running `run`, and the stage's PID (the local cluster's node is this
+    machine: the stage's process carries the id in its environment, whether the job is an array task or not)."""
     wanted = ["warmstart", "--method", run.method, "--alpha", run.alpha, "--seed", str(run.seed), "--level", run.level]
     for proc in Path("/proc").iterdir():
         try:
@@ -78,7 +79,7 @@ def _job_of(run: grid.RunKey) -> str | None:
             continue
         text = [a.decode(errors="replace") for a in args]
         if "wsrl" in text and all(w in text for w in wanted) and b"SLURM_JOB_ID" in environ:
-            return environ[b"SLURM_JOB_ID"].decode()
+            return environ[b"SLURM_JOB_ID"].decode(), int(proc.name)
     return None
 
 
@@ -102,11 +103,14 @@ def slurm_build(cluster, slice_config, local_build, tmp_path_factory) -> tuple[P
     state = workdir / KILLED.directory / ".resume" / "state.pt"
     killed = None
     while build.poll() is None and killed is None:
-        job = _job_of(KILLED)
-        if job is not None and state.exists():
-            # SIGTERM, as SLURM sends at a time limit or preemption: the run saves its state and exits non-zero.
-            # (A plain scancel leaves the job "CANCELLED by <uid>", which executor plugin 2.8.0 never reports.)
-            subprocess.run(["scancel", "--signal=TERM", job], check=True)
+        found = _job_of(KILLED)
+        if found is not None and state.exists():
+            # SIGTERM to the stage, as SLURM sends at a time limit or preemption: the run saves its state and
+            # exits non-zero. (A plain scancel leaves the job "CANCELLED by <uid>", which executor plugin 2.8.0
+            # never reports; `scancel --signal=TERM` reaches only job steps, and an array task's stage runs
+            # in none, so the signal goes to the process itself.)
+            job, pid = found
+            os.kill(pid, signal.SIGTERM)
             killed = job
         time.sleep(0.2)
     output, _ = build.communicate(timeout=1800)

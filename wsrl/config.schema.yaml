@@ -244,10 +244,19 @@ properties:
             - type: object
               description: TD3 expert trained from scratch, snapshotted at each target level
               additionalProperties: false
-              required: [kind, seed, levels, max_steps]
+              required: [kind, levels, max_steps]
               properties:
                 kind: {const: td3}
-                seed: {$ref: "#/definitions/non_negative_int", description: seed of the TD3 run whose snapshots are the experts}
+                seed: {$ref: "#/definitions/non_negative_int", description: seed of the TD3 run whose snapshots are the experts (one candidate; or seeds)}
+                seeds:
+                  description: candidate seeds, tried in order; each level's expert is the first seed's run that reaches it
+                  type: array
+                  items: {$ref: "#/definitions/non_negative_int"}
+                  minItems: 1
+                  uniqueItems: true
+                plateau_evaluations:
+                  description: stop a candidate seed after this many evaluations without a new best return (a plateau); absent, only max_steps stops it
+                  $ref: "#/definitions/step_count"
                 levels:
                   description: target evaluation returns; an expert is the first evaluation at or above each
                   type: array

@@ -162,9 +162,23 @@ def has_td3_expert(config: dict, env: str) -> bool:
     return config["envs"][env]["expert"]["kind"] == "td3"
 
 
-def expert_seed(config: dict, env: str) -> int | None:
+def expert_seeds(config: dict, env: str) -> list[int]:
+    """The expert's candidate seeds, in the order they are tried (one, when the config names `seed`)."""
     expert = config["envs"][env]["expert"]
-    return expert["seed"] if expert["kind"] == "td3" else None
+    if expert["kind"] != "td3":
+        return []
+    return list(expert["seeds"]) if "seeds" in expert else [expert["seed"]]
+
+
+def expert_seed(config: dict, env: str) -> int | None:
+    """The first candidate seed (the expert's seed unless it cannot reach a level: README "Experts")."""
+    seeds = expert_seeds(config, env)
+    return seeds[0] if seeds else None
+
+
+def expert_candidate_dir(env: str, level: str, seed: int) -> str:
+    """Where one candidate seed's run for a level keeps its resume state (and its outcome, once stopped)."""
+    return f"{EXPERT_DIR.format(env=env, level=level)}/seed{seed}"
 
 
 def levels(config: dict, env: str) -> list[str]:

@@ -96,7 +96,8 @@ def job_seconds(config: dict, rule: str, wildcards: dict) -> float:
     if rule in ("train_expert", "td3_baseline"):  # an expert may need its whole budget to reach its level
         steps = config["envs"][env]["expert"]["max_steps"] if rule == "train_expert" else phases["total_steps"]
         random = config["td3"]["random_steps"]
-        return run_seconds(config, env, "td3", random, 0, max(steps - random, 0), random_collection=True)
+        runs = len(grid.expert_seeds(config, env)) if rule == "train_expert" else 1  # every candidate, at worst
+        return runs * run_seconds(config, env, "td3", random, 0, max(steps - random, 0), random_collection=True)
     if rule == "pretrain":
         method = grid.resolve_pretrain(wildcards["pretrain"])[0]
         return run_seconds(config, env, method, phases["collection_steps"], phases["critic_only_steps"], 0)

@@ -145,6 +145,11 @@ class Resume:
         raise CheckpointError(f"{self.label}: another process took the resume lock {lock} at the same time; "
                               f"rerun the job")
 
+    def release(self) -> None:
+        """The job is done with this state but keeps it (a candidate seed that stopped short of its level): the
+        owner lock goes, the state stays for a later run to continue."""
+        (self.directory / LOCK).unlink(missing_ok=True)
+
     def _check_owner(self, lock: Path, me: dict) -> None:
         """Refuse when a live process of this host holds the lock; say so when one of another host did."""
         try:

@@ -44,7 +44,16 @@ def train_expert(config: dict, env: str, level: str) -> dict:
     the level. `expert.max_steps` is a budget, not a setting: a run that reaches its level within it is the
     same run whatever the budget, and one that does not has no output (raising the budget continues it)."""
     return {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
-            "seed": grid.expert_seed(config, env), "level": grid.level_value(config, env, level)}
+            "seeds": grid.expert_seeds(config, env), "level": grid.level_value(config, env, level),
+            "plateau_evaluations": config["envs"][env]["expert"].get("plateau_evaluations")}
+
+
+@_canonical
+def expert_candidate(config: dict, env: str, level: str, seed: int) -> dict:
+    """One candidate seed's run: what its resume state must match (its seed, not the list it is tried from;
+    the plateau rule decides only where it stops, like max_steps)."""
+    job = train_expert(config, env, level)
+    return {**{k: v for k, v in job.items() if k not in ("seeds", "plateau_evaluations")}, "seed": seed}
 
 
 @_canonical

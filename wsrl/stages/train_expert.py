@@ -4,8 +4,12 @@
 first evaluation at or above L, and saves there the expert: actor, critic (with targets and
 optimiser state) and the replay buffer. Each level is its own job (the same run, stopped at
 its level), so adding a level trains only that level's expert and nothing built on the others
-changes. A level not reached within `expert.max_steps` fails the stage, naming the best return
-reached; `max_steps` is a budget, not a setting, so raising it continues from the saved state.
+changes. With candidate seeds (`expert.seeds`) a seed that stops short of the level (its budget
+`max_steps` spent, or `plateau_evaluations` evaluations without a new best) hands over to the
+next; the expert is the first candidate's run that reaches the level (deterministic for a given
+config; the seed used and how each candidate before it ended are in the expert's provenance).
+No candidate reaching it fails the stage, naming each one's best return and step. `max_steps`
+and the plateau rule are budgets, not settings: raising them continues a candidate's saved state.
 
 `td3-baseline --env E --seed S` runs TD3 from scratch to the warm-start runs' length: the
 "TD3 from scratch" baseline of Figs 3 and 11 and Table I.
@@ -14,6 +18,8 @@ reached; `max_steps` is a budget, not a setting, so raising it continues from th
 from __future__ import annotations
 
 import math
+import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from wsrl import grid, settings
@@ -43,40 +49,90 @@ def _advance_to_next_evaluation(run: OffPolicyRun, budget: int, on_eval=None) ->
     run.advance(min(budget, (run.step // run.eval_every + 1) * run.eval_every), on_eval)
 
 
-def expert(config: dict, env_id: str, level: str) -> None:
-    seed, target = grid.expert_seed(config, env_id), grid.level_value(config, env_id, level)
-    budget = config["envs"][env_id]["expert"]["max_steps"]
+@dataclass
+class Candidate:
+    """How one candidate seed's run for a level ended."""
+    seed: int
+    reached: dict | None  # the evaluation row at or above the level
+    best: float
+    best_step: int
+    stopped: str  # reached | plateau | budget
+    last_step: int
+
+    def describe(self, level: str) -> str:
+        if self.stopped == "reached":
+            return f"seed {self.seed}: reached {level} at step {self.reached['step']}"
+        why = "a plateau" if self.stopped == "plateau" else "the budget"
+        return (f"seed {self.seed}: stopped by {why} at step {self.last_step}, best evaluation return "
+                f"{self.best:.1f} at step {self.best_step}")
+
+
+def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candidate, OffPolicyRun, object]:
+    """One candidate seed's TD3 run toward the level: until an evaluation reaches it, the budget ends, or
+    (with expert.plateau_evaluations = N) N evaluations pass without a new best. Its resume state is its
+    own and stays after a stop, so a rerun (or a raised budget) continues it instead of training it again."""
+    expert_cfg = config["envs"][env_id]["expert"]
+    target, budget = grid.level_value(config, env_id, level), expert_cfg["max_steps"]
+    plateau = expert_cfg.get("plateau_evaluations")
     label = f"td3 {env_id} seed {seed} (expert {level})"
     run, spec = _from_scratch(config, env_id, seed, budget, label)
-    print(f"TD3 from scratch on {env_id}, seed {seed}, until an evaluation return of {level} (budget {budget} "
-          f"steps)", flush=True)
-    directory = grid.EXPERT_DIR.format(env=env_id, level=level)
     identity = {"stage": "train-expert", "env": env_id, "level": level, "seed": seed}
-    job_settings = settings.train_expert(config, env_id, level)
-    resume = Resume(directory, job_settings, config["resume"]["every_steps"], label, identity)
-    reached, best = None, -math.inf
+    resume = Resume(grid.expert_candidate_dir(env_id, level, seed),
+                    settings.expert_candidate(config, env_id, level, seed), config["resume"]["every_steps"], label,
+                    identity)
+    progress = {"reached": None, "best": -math.inf, "best_step": 0}
     saved = resume.start(run.buffer)
     if saved is not None:  # (a state saved at the evaluation that reached the level holds that evaluation)
         stage = run.restore(saved, str(resume.state_path))
-        reached, best = stage["reached"], stage["best"]
-    run.resume, run.stage_state = resume, lambda: {"reached": reached, "best": best}
+        progress.update({k: stage[k] for k in progress if k in stage})
+    run.resume, run.stage_state = resume, lambda: dict(progress)
 
     def check(row: dict) -> None:
-        nonlocal reached, best
-        best = max(best, row["return_mean"])
-        if reached is None and row["return_mean"] >= target:
-            reached = row
+        if row["return_mean"] > progress["best"]:
+            progress["best"], progress["best_step"] = row["return_mean"], row["step"]
+        if progress["reached"] is None and row["return_mean"] >= target:
+            progress["reached"] = row
+
+    def plateaued() -> bool:
+        return plateau is not None and run.step - progress["best_step"] >= plateau * run.eval_every
 
     try:
-        while run.step < budget and reached is None:
+        while run.step < budget and progress["reached"] is None and not plateaued():
             _advance_to_next_evaluation(run, budget, check)
     except Diverged as diverged:  # no expert without its level, whatever config.divergence says
-        raise StageError(f"{diverged}, before reaching level(s) [{level!r}] (best evaluation return {best:.1f}); "
-                         f"lower td3 learning rates or change config.envs.{env_id}.expert.seed") from diverged
-    if reached is None:
-        raise StageError(f"{env_id} seed {seed}: level(s) [{level!r}] not reached within "
-                         f"config.envs.{env_id}.expert.max_steps = {budget} steps; best evaluation return {best:.1f}")
-    common = {"env": env_id, "level": target, "seed": seed, "step": reached["step"],
+        raise StageError(f"{diverged}, before reaching level(s) [{level!r}] (best evaluation return "
+                         f"{progress['best']:.1f}); lower td3 learning rates or change config.envs.{env_id}.expert's "
+                         f"seeds") from diverged
+    stopped = "reached" if progress["reached"] is not None else ("plateau" if plateaued() else "budget")
+    if stopped != "reached":  # kept: a rerun, or a raised budget, continues from here
+        resume.save(run.resume_state(), run.buffer)
+        resume.release()
+    outcome = Candidate(seed, progress["reached"], progress["best"], progress["best_step"], stopped, run.step)
+    return outcome, run, spec
+
+
+def expert(config: dict, env_id: str, level: str) -> None:
+    seeds, budget = grid.expert_seeds(config, env_id), config["envs"][env_id]["expert"]["max_steps"]
+    plateau = config["envs"][env_id]["expert"].get("plateau_evaluations")
+    print(f"TD3 from scratch on {env_id}, candidate seed(s) {seeds}, until an evaluation return of {level} (budget "
+          f"{budget} steps{'' if plateau is None else f', plateau after {plateau} evaluations without a new best'})",
+          flush=True)
+    tried = []
+    for seed in seeds:
+        outcome, run, spec = _candidate(config, env_id, level, seed)
+        tried.append(outcome)
+        if outcome.stopped == "reached":
+            break
+        run.evaluator.close()
+        print(f"  {outcome.describe(level)}" + ("; trying the next candidate" if seed != seeds[-1] else ""),
+              flush=True)
+    else:
+        where = f"config.envs.{env_id}.expert"
+        raise StageError(f"{env_id}: level(s) [{level!r}] not reached within {where}.max_steps = {budget} steps by "
+                         f"candidate seed(s) {seeds} ({'; '.join(c.describe(level) for c in tried)}); raise "
+                         f"max_steps, add candidate seeds ({where}.seeds) or lower the level")
+    reached, seed = outcome.reached, outcome.seed
+    common = {"env": env_id, "level": grid.level_value(config, env_id, level), "seed": seed, "step": reached["step"],
               "return_mean": reached["return_mean"]}
     save_torch({**common, **run.buffer.state_dict()}, grid.snapshot_buffer_path(env_id, level))
     save_torch({**common, "actor": run.agent.actor.state_dict(), "agent": run.agent.state_dict(),
@@ -84,10 +140,16 @@ def expert(config: dict, env_id: str, level: str) -> None:
                grid.snapshot_path(env_id, level))
     key = grid.RunKey.baseline(env_id, seed)
     save_parquet(curve_frame(run.rows, key.identity), grid.EXPERT_CURVE.format(env=env_id, level=level))
-    record_config(Path(directory), "train-expert", identity, config, settings=job_settings)
-    print(f"  reached level {level} at step {reached['step']} (return {reached['return_mean']:.1f}); expert saved",
-          flush=True)
-    resume.clear()
+    # The provenance names the seed used and how every candidate before it ended.
+    identity = {"stage": "train-expert", "env": env_id, "level": level, "seed": seed,
+                "candidates": [{"seed": c.seed, "stopped": c.stopped, "best_return": c.best, "best_step": c.best_step,
+                                "last_step": c.last_step} for c in tried]}
+    record_config(Path(grid.EXPERT_DIR.format(env=env_id, level=level)), "train-expert", identity, config,
+                  settings=settings.train_expert(config, env_id, level))
+    print(f"  reached level {level} with seed {seed} at step {reached['step']} (return {reached['return_mean']:.1f}); "
+          f"expert saved", flush=True)
+    for candidate in seeds:  # the level has its expert: no candidate's state is needed again
+        shutil.rmtree(grid.expert_candidate_dir(env_id, level, candidate), ignore_errors=True)
     run.evaluator.close()
 
 
