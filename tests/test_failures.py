@@ -489,14 +489,15 @@ def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
 
 def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke, tmp_path):
     """Seed 2 at smoke size never beats its first evaluation: with plateau_evaluations 5 (evaluations every 300
-    steps) it stops at step 1,500 of a 40,000-step budget; a rerun continues its kept state and stops again."""
+    steps, counted from the end of the 1,000 uniform-random steps) it stops at step 2,700 of a 40,000-step
+    budget; a rerun continues its kept state and stops there again."""
     config = _candidates_config(smoke, seeds=[2], level=1000, max_steps=40000, plateau=5)
     args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "1000")
     message = (r"level\(s\) \['1000'\] not reached within config.envs.HalfCheetah-v5.expert.max_steps = 40000 steps "
-               r"by candidate seed\(s\) \[2\] \(seed 2: stopped by a plateau at step 1500, best evaluation return "
-               r"-?\d+\.\d at step 0\)")
+               r"by candidate seed\(s\) \[2\] \(seed 2: stopped by a plateau at step 2700, best evaluation return "
+               r"-?\d+\.\d at step 0\); raise max_steps, raise plateau_evaluations")
     first = _wsrl(tmp_path, config, *args)
     assert first.returncode == 2 and re.search(message, first.stderr), first.stderr
     again = _wsrl(tmp_path, config, *args)
     assert again.returncode == 2 and re.search(message, again.stderr), again.stderr
-    assert "resuming from step 1500" in again.stdout
+    assert "resuming from step 2700" in again.stdout

@@ -269,9 +269,9 @@ def _check_semantics(config: dict) -> None:
                 problems.append(f"{where}.methods: {critic} load the expert's critic or buffer, and this env has "
                                 f"no expert; list the env's methods without them")
         else:
-            if ("seed" in env_cfg["expert"]) == ("seeds" in env_cfg["expert"]):
+            if "seed" not in env_cfg["expert"] and "seeds" not in env_cfg["expert"]:
                 problems.append(f"{where}.expert: give the expert's seed (seed: 0) or its candidate seeds, tried in "
-                                f"order (seeds: [0, 1, 2]), not {'both' if 'seed' in env_cfg['expert'] else 'neither'}")
+                                f"order (seeds: [0, 1, 2])")
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
                 problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")

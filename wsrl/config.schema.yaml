@@ -249,7 +249,7 @@ properties:
                 kind: {const: td3}
                 seed: {$ref: "#/definitions/non_negative_int", description: seed of the TD3 run whose snapshots are the experts (one candidate; or seeds)}
                 seeds:
-                  description: candidate seeds, tried in order; each level's expert is the first seed's run that reaches it
+                  description: candidate seeds, tried in order (given, they replace seed); each level's expert is the first seed's run that reaches it
                   type: array
                   items: {$ref: "#/definitions/non_negative_int"}
                   minItems: 1

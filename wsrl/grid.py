@@ -163,7 +163,8 @@ def has_td3_expert(config: dict, env: str) -> bool:
 
 
 def expert_seeds(config: dict, env: str) -> list[int]:
-    """The expert's candidate seeds, in the order they are tried (one, when the config names `seed`)."""
+    """The expert's candidate seeds, in the order they are tried: `seeds` when given (an override file can
+    name them over a base file's `seed`), else the one `seed`."""
     expert = config["envs"][env]["expert"]
     if expert["kind"] != "td3":
         return []

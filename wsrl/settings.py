@@ -41,11 +41,17 @@ def _off_policy(config: dict) -> dict:
 @_canonical
 def train_expert(config: dict, env: str, level: str) -> dict:
     """The expert of one level: TD3 from scratch with the expert seed up to the first evaluation at or above
-    the level. `expert.max_steps` is a budget, not a setting: a run that reaches its level within it is the
-    same run whatever the budget, and one that does not has no output (raising the budget continues it)."""
-    return {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
-            "seeds": grid.expert_seeds(config, env), "level": grid.level_value(config, env, level),
-            "plateau_evaluations": config["envs"][env]["expert"].get("plateau_evaluations")}
+    the level. With one seed `expert.max_steps` is a budget, not a setting: a run that reaches its level within
+    it is the same run whatever the budget, and one that does not has no output (raising the budget continues
+    it). With candidate seeds the budget and the plateau rule decide which candidate's run it is."""
+    common = {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
+              "level": grid.level_value(config, env, level)}
+    seeds, expert = grid.expert_seeds(config, env), config["envs"][env]["expert"]
+    if len(seeds) == 1:  # one seed: what it reaches does not depend on where it would have been stopped
+        return {**common, "seed": seeds[0]}
+    # Candidates: which one's run is the expert depends on where each earlier one stops.
+    return {**common, "seeds": seeds, "max_steps": expert["max_steps"],
+            "plateau_evaluations": expert.get("plateau_evaluations")}
 
 
 @_canonical
@@ -53,7 +59,7 @@ def expert_candidate(config: dict, env: str, level: str, seed: int) -> dict:
     """One candidate seed's run: what its resume state must match (its seed, not the list it is tried from;
     the plateau rule decides only where it stops, like max_steps)."""
     job = train_expert(config, env, level)
-    return {**{k: v for k, v in job.items() if k not in ("seeds", "plateau_evaluations")}, "seed": seed}
+    return {**{k: v for k, v in job.items() if k not in ("seeds", "max_steps", "plateau_evaluations")}, "seed": seed}
 
 
 @_canonical

@@ -26,7 +26,7 @@ from wsrl import grid, settings
 from wsrl.divergence import Diverged
 from wsrl.io import save_parquet, save_torch
 from wsrl.loop import START_STREAM, OffPolicyRun, Phases
-from wsrl.resume import Resume
+from wsrl.resume import RESUME_DIR, Resume
 from wsrl.stages.common import (StageError, build_agent, handle_divergence, make_training_env, new_off_policy_run,
                                 record_config, setup_torch)
 from wsrl.tables import curve_frame
@@ -56,15 +56,36 @@ class Candidate:
     reached: dict | None  # the evaluation row at or above the level
     best: float
     best_step: int
-    stopped: str  # reached | plateau | budget
+    stopped: str  # reached | plateau | budget | diverged
     last_step: int
+    diverged: str = ""
 
     def describe(self, level: str) -> str:
         if self.stopped == "reached":
             return f"seed {self.seed}: reached {level} at step {self.reached['step']}"
+        if self.stopped == "diverged":
+            return (f"seed {self.seed}: {self.diverged} (best evaluation return {self.best:.1f} at step "
+                    f"{self.best_step})")
         why = "a plateau" if self.stopped == "plateau" else "the budget"
         return (f"seed {self.seed}: stopped by {why} at step {self.last_step}, best evaluation return "
                 f"{self.best:.1f} at step {self.best_step}")
+
+
+def _progress(rows: list[dict], target: float, plateau: int | None, every: int, learning_from: int) -> dict:
+    """What a candidate's evaluations so far say, read from its rows (the same for a fresh and a resumed run,
+    whatever the plateau rule was when a state was saved): its best return and step, the first evaluation at
+    or above the level, and the first at which `plateau` evaluations of the learning policy (from the end of
+    the uniform-random steps) passed without a new best."""
+    best, best_step, reached, plateau_at = -math.inf, 0, None, None
+    for row in rows:
+        if row["return_mean"] > best:
+            best, best_step = row["return_mean"], row["step"]
+        if reached is None and row["return_mean"] >= target:
+            reached = row
+        if (plateau is not None and plateau_at is None and reached is None
+                and row["step"] - max(best_step, learning_from) >= plateau * every):
+            plateau_at = row["step"]
+    return {"best": best, "best_step": best_step, "reached": reached, "plateau_at": plateau_at}
 
 
 def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candidate, OffPolicyRun, object]:
@@ -80,35 +101,42 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
     resume = Resume(grid.expert_candidate_dir(env_id, level, seed),
                     settings.expert_candidate(config, env_id, level, seed), config["resume"]["every_steps"], label,
                     identity)
-    progress = {"reached": None, "best": -math.inf, "best_step": 0}
     saved = resume.start(run.buffer)
-    if saved is not None:  # (a state saved at the evaluation that reached the level holds that evaluation)
-        stage = run.restore(saved, str(resume.state_path))
-        progress.update({k: stage[k] for k in progress if k in stage})
-    run.resume, run.stage_state = resume, lambda: dict(progress)
+    if saved is not None:
+        run.restore(saved, str(resume.state_path))
+    run.resume = resume
 
-    def check(row: dict) -> None:
-        if row["return_mean"] > progress["best"]:
-            progress["best"], progress["best_step"] = row["return_mean"], row["step"]
-        if progress["reached"] is None and row["return_mean"] >= target:
-            progress["reached"] = row
+    def progress() -> dict:
+        return _progress(run.rows, target, plateau, run.eval_every, config["td3"]["random_steps"])
 
-    def plateaued() -> bool:
-        return plateau is not None and run.step - progress["best_step"] >= plateau * run.eval_every
-
+    diverged = ""
     try:
-        while run.step < budget and progress["reached"] is None and not plateaued():
-            _advance_to_next_evaluation(run, budget, check)
-    except Diverged as diverged:  # no expert without its level, whatever config.divergence says
-        raise StageError(f"{diverged}, before reaching level(s) [{level!r}] (best evaluation return "
-                         f"{progress['best']:.1f}); lower td3 learning rates or change config.envs.{env_id}.expert's "
-                         f"seeds") from diverged
-    stopped = "reached" if progress["reached"] is not None else ("plateau" if plateaued() else "budget")
-    if stopped != "reached":  # kept: a rerun, or a raised budget, continues from here
+        while run.step < budget and progress()["reached"] is None and progress()["plateau_at"] is None:
+            _advance_to_next_evaluation(run, budget)
+    except Diverged as error:  # no expert without its level, whatever config.divergence says
+        diverged = str(error)
+    now = progress()
+    stopped = ("reached" if now["reached"] is not None else "diverged" if diverged
+               else "plateau" if now["plateau_at"] is not None else "budget")
+    if stopped in ("plateau", "budget"):  # kept: a rerun, or a raised budget, continues from here
         resume.save(run.resume_state(), run.buffer)
         resume.release()
-    outcome = Candidate(seed, progress["reached"], progress["best"], progress["best_step"], stopped, run.step)
+    last = now["plateau_at"] if stopped == "plateau" else run.step
+    outcome = Candidate(seed, now["reached"], now["best"], now["best_step"], stopped, last, diverged)
     return outcome, run, spec
+
+
+def _no_expert(env_id: str, level: str, seeds: list[int], tried: list[Candidate], budget: int) -> StageError:
+    where = f"config.envs.{env_id}.expert"
+    if len(tried) == 1 and tried[0].stopped == "diverged":
+        return StageError(f"{tried[0].diverged}, before reaching level(s) [{level!r}] (best evaluation return "
+                          f"{tried[0].best:.1f}); lower td3 learning rates or change {where}'s seed(s)")
+    remedies = ["raise max_steps"] + (["raise plateau_evaluations (a candidate stopped by a plateau stops there "
+                                       "again)"] if any(c.stopped == "plateau" for c in tried) else [])
+    remedies += [f"add candidate seeds ({where}.seeds)", "lower the level"]
+    return StageError(f"{env_id}: level(s) [{level!r}] not reached within {where}.max_steps = {budget} steps by "
+                      f"candidate seed(s) {seeds} ({'; '.join(c.describe(level) for c in tried)}); "
+                      f"{', '.join(remedies[:-1])} or {remedies[-1]}")
 
 
 def expert(config: dict, env_id: str, level: str) -> None:
@@ -124,13 +152,12 @@ def expert(config: dict, env_id: str, level: str) -> None:
         if outcome.stopped == "reached":
             break
         run.evaluator.close()
+        run.env.close()
+        run = None  # (its buffer goes before the next candidate allocates one)
         print(f"  {outcome.describe(level)}" + ("; trying the next candidate" if seed != seeds[-1] else ""),
               flush=True)
     else:
-        where = f"config.envs.{env_id}.expert"
-        raise StageError(f"{env_id}: level(s) [{level!r}] not reached within {where}.max_steps = {budget} steps by "
-                         f"candidate seed(s) {seeds} ({'; '.join(c.describe(level) for c in tried)}); raise "
-                         f"max_steps, add candidate seeds ({where}.seeds) or lower the level")
+        raise _no_expert(env_id, level, seeds, tried, budget)
     reached, seed = outcome.reached, outcome.seed
     common = {"env": env_id, "level": grid.level_value(config, env_id, level), "seed": seed, "step": reached["step"],
               "return_mean": reached["return_mean"]}
@@ -148,8 +175,10 @@ def expert(config: dict, env_id: str, level: str) -> None:
                   settings=settings.train_expert(config, env_id, level))
     print(f"  reached level {level} with seed {seed} at step {reached['step']} (return {reached['return_mean']:.1f}); "
           f"expert saved", flush=True)
-    for candidate in seeds:  # the level has its expert: no candidate's state is needed again
-        shutil.rmtree(grid.expert_candidate_dir(env_id, level, candidate), ignore_errors=True)
+    # The level has its expert: no candidate's state is needed again (nor one saved before candidates existed).
+    for directory in [*Path(grid.EXPERT_DIR.format(env=env_id, level=level)).glob("seed*"),
+                      Path(grid.EXPERT_DIR.format(env=env_id, level=level)) / RESUME_DIR]:
+        shutil.rmtree(directory, ignore_errors=True)
     run.evaluator.close()
 
 
