@@ -106,6 +106,110 @@ class ReferenceTD3:
                     target_param.data.copy_(0.005 * param.data + (1 - 0.005) * target_param.data)
 
 
+class ReferenceDDPG:
+    """Fujimoto et al.'s OurDDPG update (one critic, no smoothing, no delay), TD3's networks and settings."""
+
+    def __init__(self, seed: int = 0, buffer: dict | None = None):
+        torch.manual_seed(seed)
+        self.actor, self.critic = ActorNetwork(), QNetwork()
+        self.actor_target, self.critic_target = copy.deepcopy(self.actor), copy.deepcopy(self.critic)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=3e-4)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=3e-4)
+        self.buffer, self.rng = buffer, np.random.default_rng(seed)
+
+    def update(self, batch=None):
+        obs, act, rew, next_obs, done = batch if batch is not None else ReferenceTD3.sample(self)
+        with torch.no_grad():
+            target_q = rew + (1 - done) * 0.99 * self.critic_target(next_obs, self.actor_target(next_obs))
+        critic_loss = F.mse_loss(self.critic(obs, act), target_q)
+        self.critic_optimizer.zero_grad()
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        actor_loss = -self.critic(obs, self.actor(obs)).mean()
+        self.actor_optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        for net, target in ((self.critic, self.critic_target), (self.actor, self.actor_target)):
+            for param, target_param in zip(net.parameters(), target.parameters()):
+                target_param.data.copy_(0.005 * param.data + (1 - 0.005) * target_param.data)
+
+
+class GaussianActorNetwork(nn.Module):
+    """CleanRL's SAC actor: a 256-256 trunk, a mean and a log-std head (log σ squashed into [-5, 2])."""
+
+    def __init__(self):
+        super().__init__()
+        self.fc1, self.fc2 = nn.Linear(OBS, HIDDEN), nn.Linear(HIDDEN, HIDDEN)
+        self.fc_mean, self.fc_logstd = nn.Linear(HIDDEN, ACT), nn.Linear(HIDDEN, ACT)
+
+    def get_action(self, x, noise):
+        """CleanRL's get_action with the Normal's rsample noise given (so a comparison can share it)."""
+        x = F.relu(self.fc2(F.relu(self.fc1(x))))
+        mean = self.fc_mean(x)
+        log_std = torch.tanh(self.fc_logstd(x))
+        log_std = -5 + 0.5 * (2 - (-5)) * (log_std + 1)
+        std = log_std.exp()
+        normal = torch.distributions.Normal(mean, std)
+        x_t = mean + std * noise  # = normal.rsample() with that noise
+        y_t = torch.tanh(x_t)
+        log_prob = normal.log_prob(x_t) - torch.log(1.0 * (1 - y_t.pow(2)) + 1e-6)
+        return y_t, log_prob.sum(1, keepdim=True)
+
+
+class ReferenceSAC:
+    """CleanRL's sac_continuous_action.py update (autotune, policy_frequency 2, target update every step),
+    with `initial_temperature` as its starting α."""
+
+    def __init__(self, seed: int = 0, buffer: dict | None = None, initial_temperature: float = 1.0):
+        torch.manual_seed(seed)
+        self.actor, self.qf1, self.qf2 = GaussianActorNetwork(), QNetwork(), QNetwork()
+        self.qf1_target, self.qf2_target = copy.deepcopy(self.qf1), copy.deepcopy(self.qf2)
+        self.q_optimizer = torch.optim.Adam(list(self.qf1.parameters()) + list(self.qf2.parameters()), lr=1e-3)
+        self.actor_optimizer = torch.optim.Adam(list(self.actor.parameters()), lr=3e-4)
+        self.target_entropy = -float(ACT)
+        self.log_alpha = torch.tensor(float(np.log(initial_temperature)), requires_grad=True)
+        self.alpha = self.log_alpha.exp().item()
+        self.a_optimizer = torch.optim.Adam([self.log_alpha], lr=1e-3)
+        self.buffer, self.rng = buffer, np.random.default_rng(seed)
+        self.global_step = 0
+        self.noise = torch.Generator().manual_seed(seed)
+
+    def update(self, batch=None, noise: torch.Generator | None = None):
+        obs, act, rew, next_obs, done = batch if batch is not None else ReferenceTD3.sample(self)
+        noise = noise or self.noise
+        draw = lambda: torch.randn(obs.shape[0], ACT, generator=noise)  # noqa: E731
+        with torch.no_grad():
+            next_state_actions, next_state_log_pi = self.actor.get_action(next_obs, draw())
+            min_qf_next_target = torch.min(self.qf1_target(next_obs, next_state_actions),
+                                           self.qf2_target(next_obs, next_state_actions))
+            min_qf_next_target = min_qf_next_target - self.alpha * next_state_log_pi
+            next_q_value = rew.flatten() + (1 - done.flatten()) * 0.99 * min_qf_next_target.view(-1)
+        qf_loss = (F.mse_loss(self.qf1(obs, act).view(-1), next_q_value)
+                   + F.mse_loss(self.qf2(obs, act).view(-1), next_q_value))
+        self.q_optimizer.zero_grad()
+        qf_loss.backward()
+        self.q_optimizer.step()
+        self.global_step += 1
+        if self.global_step % 2 == 0:
+            for _ in range(2):
+                pi, log_pi = self.actor.get_action(obs, draw())
+                min_qf_pi = torch.min(self.qf1(obs, pi), self.qf2(obs, pi))
+                actor_loss = ((self.alpha * log_pi) - min_qf_pi).mean()
+                self.actor_optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor_optimizer.step()
+                with torch.no_grad():
+                    _, log_pi = self.actor.get_action(obs, draw())
+                alpha_loss = (-self.log_alpha.exp() * (log_pi + self.target_entropy)).mean()
+                self.a_optimizer.zero_grad()
+                alpha_loss.backward()
+                self.a_optimizer.step()
+                self.alpha = self.log_alpha.exp().item()
+        for net, target in ((self.qf1, self.qf1_target), (self.qf2, self.qf2_target)):
+            for param, target_param in zip(net.parameters(), target.parameters()):
+                target_param.data.copy_(0.005 * param.data + (1 - 0.005) * target_param.data)
+
+
 # --- FLOP accounting ----------------------------------------------------------------------------------
 def mlp_macs(sizes: list[int]) -> int:
     return sum(a * b for a, b in zip(sizes[:-1], sizes[1:]))
@@ -198,18 +302,18 @@ def project_agent(method: str | None, buffer: dict, eager: bool = False, precisi
     from wsrl import methods
     from wsrl.buffer import ReplayBuffer
     from wsrl.envs import EnvSpec
-    from wsrl.td3 import TD3, TD3Config
+    from wsrl.td3 import TD3
 
     spec = EnvSpec("HalfCheetah-v5", OBS, ACT, -np.ones(ACT, np.float32), np.ones(ACT, np.float32), 1000)
-    hp = TD3Config((HIDDEN, HIDDEN), BATCH, 3e-4, 3e-4, 0.99, 0.005, 0.2, 0.5, 2, 0.1, len(buffer["obs"]), 25000)
+    hp = base_hyperparameters(method)
     if method is None:
         agent = TD3(spec, hp, "cpu", 0)
     else:  # each method with the first α and the options of the default config
         settings = dict(default_config()["methods"][method])
         alpha = settings.pop("alphas", [None])[0]
         agent = methods.get(method).agent(spec, hp, "cpu", 0, alpha=alpha, options=settings)
-        agent.load_actor(copy.deepcopy(agent.actor.state_dict()) if method != "perturbation"
-                         else ActorLike(spec).state_dict())
+        wraps_actor = method == "perturbation" or methods.get(method).base == "sac"  # π_β inside another network
+        agent.load_actor(ActorLike(spec).state_dict() if wraps_actor else copy.deepcopy(agent.actor.state_dict()))
     agent.eager = eager  # the update as it was: every gradient by autograd
     agent.precision = precision
     replay = ReplayBuffer(OBS, ACT, len(buffer["obs"]))
@@ -220,6 +324,16 @@ def project_agent(method: str | None, buffer: dict, eager: bool = False, precisi
         agent.update(replay.sample(BATCH, agent.generator), update_policy=True)
 
     return step
+
+
+def base_hyperparameters(method: str | None):
+    """The benchmark's sizes (batch 256, 256-256) in the hyperparameters of `method`'s base (None: TD3)."""
+    from wsrl import bases, methods
+
+    config = default_config()
+    config["td3"] = {**config["td3"], "hidden_sizes": [HIDDEN, HIDDEN], "batch_size": BATCH}
+    config["sac"] = {**config["sac"], "batch_size": BATCH}
+    return bases.get(methods.get(method).base if method else bases.DEFAULT).hyperparameters(config)
 
 
 def default_config() -> dict:
@@ -252,6 +366,8 @@ def bench_updates(args) -> None:
                   "wsrl TD3, autograd (before)": project_agent(None, buffer, eager=True),
                   "wsrl TD3": project_agent(None, buffer),
                   "wsrl TD3, bf16": project_agent(None, buffer, precision="bf16"),
+                  "reference DDPG (OurDDPG-style eager)": ReferenceDDPG(0, buffer).update,
+                  "reference SAC (CleanRL-style eager)": ReferenceSAC(0, buffer).update,
                   "GEMM floor (matmuls only)": gemm_floor_step()}
     for name, method in methods.registry().items():
         if method.agent is not None and not method.from_scratch and method.runner is None:

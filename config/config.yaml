@@ -71,6 +71,19 @@ td3:                 # Fujimoto et al. 2018, README "The protocol"
   buffer_size: 1000000
   random_steps: 25000        # TD3 from scratch: uniform-random steps before updates
 
+sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py (base of ws_sac, ccl_pqd_sac)
+  batch_size: 256
+  actor_lr: 3.0e-4
+  critic_lr: 1.0e-3
+  temperature_lr: 1.0e-3
+  discount: 0.99
+  tau: 0.005
+  policy_frequency: 2        # every 2nd critic update: 2 actor and temperature steps
+  log_std_min: -5
+  log_std_max: 2
+  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
+  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+
 demonstrations:
   episodes: 101
   exploration_noise: 0.1
@@ -135,6 +148,16 @@ methods:                     # `seeds:` overrides config.seeds for one method
     alphas: [3.0e-6, 3.0e-5]
   bc_q_penalty:
     alphas: [3.0e-3, 3.0e-1]
+  ws_ddpg:                   # base DDPG (OurDDPG): the paper's "other methods ... exhibit similar degradation"
+    seeds: [0, 1, 2, 3, 4]
+  ws_sac:                    # base SAC (config.sac)
+    seeds: [0, 1, 2, 3, 4]
+  ccl_pqd_sac:               # CCL-PQD on SAC's mean action
+    seeds: [0, 1, 2, 3, 4]
+    alphas: [1.0e-2]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
     seeds: [0, 1, 2, 3, 4]
     rollout_steps: 2048

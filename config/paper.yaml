@@ -56,6 +56,19 @@ td3:
   buffer_size: 1000000
   random_steps: 25000
 
+sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py (base of ws_sac, ccl_pqd_sac)
+  batch_size: 256
+  actor_lr: 3.0e-4
+  critic_lr: 1.0e-3
+  temperature_lr: 1.0e-3
+  discount: 0.99
+  tau: 0.005
+  policy_frequency: 2        # every 2nd critic update: 2 actor and temperature steps
+  log_std_min: -5
+  log_std_max: 2
+  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
+  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+
 demonstrations:
   episodes: 101
   exploration_noise: 0.1
@@ -126,6 +139,13 @@ methods:
     alphas: [3.0e-7, 3.0e-6, 3.0e-5, 3.0e-4]
   bc_q_penalty:
     alphas: [3.0e-9, 3.0e-8, 3.0e-7, 3.0e-6, 3.0e-5, 3.0e-4, 3.0e-3, 3.0e-2, 3.0e-1]
+  ws_ddpg: {}
+  ws_sac: {}
+  ccl_pqd_sac:
+    alphas: [1.0e-2, 1.0e-3, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
     rollout_steps: 2048
     epochs: 10

@@ -215,7 +215,7 @@ def test_with_no_effect_no_rule_says_supported_in_more_than_5_percent_of_studies
     """1,000 simulated studies of 5 seeds, each claim's hypothesis false at its boundary."""
     shares = verdict_rules.supported_shares(5, 1000, "null", Intervals(0.95, "student_t", 2000, 0), resamples=100)
     null_lines = {name: share for name, share in shares.items() if verdict_rules.is_null_line(name)}
-    assert {name.split(":")[0].split(" ")[0] for name in null_lines} == {"a", "b1", "b2", "c", "d", "e", "f", "g"}
+    assert {name.split(":")[0].split(" ")[0] for name in null_lines} == {"a", "b1", "b2", "c", "d", "e", "f", "g", "h"}
     assert all(share <= 0.05 for share in null_lines.values()), null_lines
 
 
@@ -231,3 +231,22 @@ def test_findings_of_a_bf16_study_say_they_are_not_the_papers_claims_tested(prec
     config["precision"] = precision
     text = markdown(typed_frame([], FINDINGS), config)
     assert ("**precision: bf16.**" in text and "not tests of the paper's claims" in text) == (precision == "bf16")
+
+
+# --- h: the other bases degrade like TD3 ------------------------------------------------------------------------------
+def test_claim_h_tests_each_other_bases_drop_and_its_ratio_to_td3s():
+    ws = group("ws_td3", dip=60)
+    found = findings_of([ws, group("ws_ddpg", dip=55), group("ws_sac", dip=6)], claims=("h",))
+    lines = {(label, quantity): f for (claim, label, quantity), f in found.items() if claim == "h"}
+    assert set(lines) == {(m, q) for m in ("ws_ddpg", "ws_sac")
+                          for q in ("max drop of the mean curve over abs(m_0)", "ratio of its max drop to WS-TD3's")}
+    ddpg_ratio = lines["ws_ddpg", "ratio of its max drop to WS-TD3's"]
+    assert ddpg_ratio.estimate.point[0] == pytest.approx(55 / 60, rel=0.05) and ddpg_ratio.threshold == 0.5
+    assert lines["ws_ddpg", "max drop of the mean curve over abs(m_0)"].verdict == SUPPORTED
+    assert ddpg_ratio.verdict == SUPPORTED
+    assert lines["ws_sac", "max drop of the mean curve over abs(m_0)"].verdict == CONTRADICTED  # a mild dip
+    assert lines["ws_sac", "ratio of its max drop to WS-TD3's"].verdict == CONTRADICTED  # a tenth of TD3's
+
+
+def test_claim_h_without_the_other_bases_has_no_lines():
+    assert not [f for f in findings_of([group("ws_td3", dip=60)], claims=("h",)).values() if f.claim == "h"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from benchmarks.td3_update import ACT, HIDDEN, OBS, ReferenceTD3
+from benchmarks.td3_update import ACT, HIDDEN, OBS, ReferenceDDPG, ReferenceSAC, ReferenceTD3
 from wsrl.buffer import Batch
 from wsrl.envs import EnvSpec
 from wsrl.td3 import TD3, TD3Config
@@ -74,10 +74,10 @@ def _method_agents(name: str | None):
     """Two identical agents of `name` (None: plain TD3): one running the update by hand, one by autograd."""
     import copy
 
-    from benchmarks.td3_update import ActorLike, default_config
+    from benchmarks.td3_update import ActorLike, base_hyperparameters, default_config
     from wsrl import methods
 
-    hp = TD3Config((HIDDEN, HIDDEN), 64, 3e-4, 3e-4, 0.99, 0.005, 0.2, 0.5, 2, 0.1, 1000, 0)
+    hp = _small(base_hyperparameters(name))
 
     def make():
         if name is None:
@@ -85,7 +85,8 @@ def _method_agents(name: str | None):
         options = {k: v for k, v in default_config()["methods"][name].items() if k not in ("alphas", "seeds")}
         alpha = default_config()["methods"][name].get("alphas", [None])[0]
         agent = methods.get(name).agent(SPEC, hp, "cpu", 0, alpha=alpha, options=options)
-        behaviour = ActorLike(SPEC).state_dict() if name == "perturbation" else copy.deepcopy(agent.actor.state_dict())
+        wraps_actor = name == "perturbation" or methods.get(name).base == "sac"  # π_β inside another network
+        behaviour = ActorLike(SPEC).state_dict() if wraps_actor else copy.deepcopy(agent.actor.state_dict())
         agent.load_actor(behaviour)
         return agent
 
@@ -120,3 +121,91 @@ def test_the_hand_derived_update_matches_autograds_for_every_method(name):
                 relative = float((mine - theirs).norm() / theirs.norm().clamp_min(1e-30))
                 assert relative <= 1e-6, (name, update, module, key, relative)
     assert float(fast.log.pop()["critic_loss"]) == pytest.approx(float(eager.log.pop()["critic_loss"]), rel=1e-6)
+
+
+# --- the other bases against their plain references (benchmarks/td3_update.py) ------------------------------
+def _small(hp):
+    """A base's hyperparameters at the parity tests' batch of 64."""
+    import dataclasses
+
+    return dataclasses.replace(hp, batch_size=64)
+
+
+def _batches(count: int, seed: int = 3):
+    data = torch.Generator().manual_seed(seed)
+    for _ in range(count):
+        obs, next_obs = torch.randn(64, OBS, generator=data), torch.randn(64, OBS, generator=data)
+        act = torch.rand(64, ACT, generator=data) * 2 - 1
+        rew = torch.randn(64, generator=data)
+        done = (torch.rand(64, generator=data) < 0.2).float()
+        yield (obs, act, rew.unsqueeze(1), next_obs, done.unsqueeze(1)), Batch(obs, act, rew, next_obs, 1 - done)
+
+
+def _copy_linears(mine: list[torch.nn.Linear], theirs) -> None:
+    with torch.no_grad():
+        for m, t in zip(mine, theirs):
+            m.weight.copy_(t.weight)
+            m.bias.copy_(t.bias)
+
+
+def _copy_critics(agent, critics) -> None:
+    with torch.no_grad():
+        for twin, net in enumerate(critics):
+            for i, layer in enumerate((net.fc1, net.fc2, net.fc3)):
+                agent.critic.weights[i][twin].copy_(layer.weight.t())
+                agent.critic.biases[i][twin, 0].copy_(layer.bias)
+        agent.critic_target.load_state_dict(agent.critic.state_dict())
+
+
+def _assert_critics(agent, critics, targets) -> None:
+    for twin, (net, target) in enumerate(zip(critics, targets)):
+        for i, (layer, target_layer) in enumerate(zip((net.fc1, net.fc2, net.fc3),
+                                                      (target.fc1, target.fc2, target.fc3))):
+            assert_parity(agent.critic.weights[i][twin], layer.weight.t())
+            assert_parity(agent.critic.biases[i][twin, 0], layer.bias)
+            assert_parity(agent.critic_target.weights[i][twin], target_layer.weight.t())
+
+
+def test_ddpg_update_matches_the_reference_ourddpg_update():
+    from benchmarks.td3_update import base_hyperparameters
+    from wsrl.ddpg import DDPG
+
+    agent, ref = DDPG(SPEC, _small(base_hyperparameters("ws_ddpg")), "cpu", seed=1), ReferenceDDPG(seed=0)
+    assert agent.critic.count == 1
+    _copy_critics(agent, [ref.critic])
+    _copy_linears([m for m in agent.actor.net if isinstance(m, torch.nn.Linear)],
+                  (ref.actor.fc1, ref.actor.fc2, ref.actor.fc_mu))
+    agent.actor_target.load_state_dict(agent.actor.state_dict())
+    for ref_batch, batch in _batches(6):
+        ref.update(ref_batch)
+        agent.update(batch, update_policy=True)
+    _assert_critics(agent, [ref.critic], [ref.critic_target])
+    for mine, theirs in zip([m for m in agent.actor.net if isinstance(m, torch.nn.Linear)],
+                            (ref.actor.fc1, ref.actor.fc2, ref.actor.fc_mu)):
+        assert_parity(mine.weight, theirs.weight)
+    fresh = ReferenceDDPG(seed=0)  # the updates moved the weights
+    assert not torch.allclose(ref.actor.fc2.weight, fresh.actor.fc2.weight)
+
+
+def test_sac_update_matches_the_reference_cleanrl_update():
+    """Six updates (three rounds of two actor and temperature steps) with the same ε as the agent draws."""
+    from benchmarks.td3_update import base_hyperparameters
+    from wsrl.sac import SAC
+
+    hp = _small(base_hyperparameters("ws_sac"))
+    agent, ref = SAC(SPEC, hp, "cpu", seed=1), ReferenceSAC(seed=0, initial_temperature=hp.initial_temperature)
+    _copy_critics(agent, [ref.qf1, ref.qf2])
+    _copy_linears([*[m for m in agent.actor.net if isinstance(m, torch.nn.Linear)], agent.actor.log_std],
+                  (ref.actor.fc1, ref.actor.fc2, ref.actor.fc_mean, ref.actor.fc_logstd))
+    for ref_batch, batch in _batches(6):
+        noise = torch.Generator().manual_seed(0)
+        noise.set_state(agent.generator.get_state())  # the reference draws the ε the agent will draw
+        ref.update(ref_batch, noise)
+        agent.update(batch, update_policy=True)
+    _assert_critics(agent, [ref.qf1, ref.qf2], [ref.qf1_target, ref.qf2_target])
+    for mine, theirs in zip([*[m for m in agent.actor.net if isinstance(m, torch.nn.Linear)], agent.actor.log_std],
+                            (ref.actor.fc1, ref.actor.fc2, ref.actor.fc_mean, ref.actor.fc_logstd)):
+        assert_parity(mine.weight, theirs.weight)
+        assert_parity(mine.bias, theirs.bias)
+    assert float(agent.temperature.value().detach()) == pytest.approx(ref.alpha, rel=1e-5)
+    assert ref.alpha != pytest.approx(hp.initial_temperature, rel=1e-4)  # the temperature moved

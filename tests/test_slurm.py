@@ -1,6 +1,6 @@
 """The study on a real SLURM cluster (profiles/slurm): a slice of the smoke study built through the
-executor plugin gives the same curves as a local build, and a job cancelled while it runs is retried,
-resumes from its saved state and finishes bit-identical.
+executor plugin gives the same curves as the local build of the smoke study, and a job cancelled while it
+runs is retried, resumes from its saved state and finishes bit-identical.
 
 Needs the local cluster of profiles/slurm/local-cluster.sh (`.ci/run` starts it) and the plugin
 (`pip install '.[slurm]'`). Without them the tests skip, unless WSRL_REQUIRE_SLURM=1 (CI).
@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from helpers import REPO, SMOKE_CONFIG, snakemake
+from helpers import REPO, SMOKE_CONFIG
 from wsrl import grid
 from wsrl.io import save_text
 
@@ -84,14 +84,14 @@ def _job_of(run: grid.RunKey) -> tuple[str, int] | None:
 
 
 @pytest.fixture(scope="module")
-def local_build(slice_config, tmp_path_factory) -> Path:
-    workdir = tmp_path_factory.mktemp("local")
-    snakemake(workdir, RESULTS, "--configfile", str(slice_config))
-    return workdir
+def local_build(smoke_study) -> Path:
+    """The slice's runs built locally: the smoke study's own (the slice's jobs are a subset of its jobs, with
+    the same settings: its other expert level and its resume cadence change none of them)."""
+    return smoke_study
 
 
 @pytest.fixture(scope="module")
-def slurm_build(cluster, slice_config, local_build, tmp_path_factory) -> tuple[Path, str, float, str]:
+def slurm_build(cluster, slice_config, tmp_path_factory) -> tuple[Path, str, float, str]:
     """The slice through profiles/slurm; one warm-start job is cancelled (scancel) while it runs."""
     workdir = tmp_path_factory.mktemp("slurm")
     env = {**os.environ, "WSRL_SLURM_PARTITION": "main", "WSRL_SLURM_ACCOUNT": "root"}
@@ -130,10 +130,13 @@ def test_a_slurm_build_gives_the_local_builds_curves(slurm_build, local_build):
     assert "Submitted array job" in output
     submissions = output.count("Submitted array job") + output.count("has been submitted with SLURM jobid")
     mine, local = _curves(workdir), _curves(local_build)
-    assert sorted(mine) == sorted(local) and len(mine) == 4
+    assert len(mine) == 4 and set(mine) <= set(local)
     for path, curve in mine.items():
         pd.testing.assert_frame_equal(curve, local[path], obj=path)
-    pd.testing.assert_frame_equal(pd.read_parquet(workdir / RESULTS), pd.read_parquet(local_build / RESULTS))
+    summary, local_summary = pd.read_parquet(workdir / RESULTS), pd.read_parquet(local_build / RESULTS)
+    keys = ["env", "expert_level", "source", "method", "alpha"]
+    local_summary = summary[keys].merge(local_summary, on=keys, how="left")[summary.columns]  # the slice's groups
+    pd.testing.assert_frame_equal(summary, local_summary)
     print(f"SLURM build of the slice: {seconds:.0f} s, {submissions} sbatch submissions")
 
 

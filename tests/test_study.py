@@ -368,7 +368,11 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
         expected |= {"b1", "b2"} if ran & {"ws_td3_q", "ws_td3_qbuf"} else set()
         expected |= {"e"} if "bc_q_penalty" in ran else set()
         expected |= {"g"} if panel in diagnosed else set()
+        expected |= {"h"} if ran & {"ws_ddpg", "ws_sac"} else set()
         assert found == expected, (panel, found)
+    h = table[table["claim"] == "h"]  # two lines per other base and panel: its drop, its ratio to TD3's
+    assert len(h) == 2 * len(h[["env", "expert_level", "source", "method"]].drop_duplicates())
+    assert set(h["method"]) == {"ws_ddpg", "ws_sac"} & set(smoke_config["methods"])
     assert (table["quote"] == table["claim"].map(lambda c: CLAIMS[c].quote)).all()
     tested = table[table["claim"] != "d"]
     assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
@@ -380,6 +384,7 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     front = table[(table["claim"] == "d") & in_panel_with_critic]
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
+    assert front["notes"].str.contains(r"ws_sac \(base sac\)").all()  # other bases: claim h's, not the front's
     text = (smoke_study / grid.FINDINGS_MD).read_text()
     assert "supported" in text and "contradicted" in text and "inconclusive" in text  # the rule is stated
     assert all(claim.quote in text for claim in CLAIMS.values())

@@ -80,7 +80,15 @@ CLAIMS = {
                "\"Q_NL(s_β, a_β) is in the 46th percentile on average versus Q_β(s_β, a_β) in the 66th "
                "percentile on average\" (section 3.3, ~4K expert)",
                "the mean over seeds of the per-seed mean percentile of a_β, Q_NL minus Q_β, is below 0"),
+    "h": Claim("warm-started DDPG and SAC degrade like TD3",
+               "\"We use TD3 as the off-policy RL algorithm for our experiments but other methods built on the "
+               "same fundamental core, like SAC and DDPG, exhibit similar degradation.\" (section 3)",
+               "for each of ws_ddpg and ws_sac (wsrl.bases), two lines, each its own test (the claim is their "
+               "conjunction): its max drop under claim a's rule (below -{severe_drop:g} of abs(m_0)), and the "
+               "ratio of its mean curve's max drop to WS-TD3's (seeds paired, resampled jointly) above "
+               "1 - {most_of_the_drop:g}: it keeps at least that share of TD3's drop"),
 }
+OTHER_BASES = ("ws_ddpg", "ws_sac")  # claim h: the plain warm start of each other base
 
 
 @dataclass(frozen=True)
@@ -172,6 +180,17 @@ def drop_removed(mine: GroupCurves, reference: GroupCurves, intervals: Intervals
     return intervals.estimate(mine.n, statistic, key)
 
 
+def drop_ratio(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, key: str) -> Estimates:
+    """(drop of mine's mean curve) / (drop of the reference's), seeds paired (same order) and resampled jointly:
+    1 - drop_removed (h, "similar degradation")."""
+
+    def statistic(index):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.stack([mine.values(index)[VALUE["max_drop"]] / reference.values(index)[VALUE["max_drop"]]])
+
+    return intervals.estimate(mine.n, statistic, key)
+
+
 def paired_difference(mine: GroupCurves, reference: GroupCurves, metrics: list[str], intervals: Intervals,
                       key: str) -> Estimates:
     """Mean over seeds of the per-run differences (mine - reference) of each metric (same seed order)."""
@@ -214,11 +233,13 @@ def off_the_front(method: str, complete_runs: int, diverged_runs: int, min_seeds
 
     The front compares methods that start from π_β alone: ws_td3_q and ws_td3_qbuf load the
     expert's critic (privileged information, Fig 1's analysis, not Fig 12's competitors), TD3 from
-    scratch has no start to drop from; a group with a diverged run or too few runs has no
-    trustworthy point."""
+    scratch has no start to drop from, a method on another base (DDPG, SAC) is claim h's question, not
+    a constraint on TD3; a group with a diverged run or too few runs has no trustworthy point."""
     definition = methods.get(method)
     if definition.needs_expert_critic:
         return "starts from the expert's critic"
+    if definition.base != "td3":  # the front compares constraints on the paper's base; claim h the bases
+        return f"base {definition.base}"
     if definition.from_scratch:
         return "from scratch"
     if diverged_runs:
@@ -308,6 +329,22 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
                     "relative drop", ws.n_diverged)
     decide_family([a], level, min_seeds, None)
     out.append(a)
+    # h: the other bases' plain warm starts degrade, and about as much as TD3's
+    for g in (by[name, None] for name in OTHER_BASES if (name, None) in by):
+        severe, ratio = "max drop of the mean curve over abs(m_0)", "ratio of its max drop to WS-TD3's"
+        pairs = pairs_with(ws, g)
+        lines = [Finding("h", g, severe, relative_drop(g, intervals, f"h|{key}|{g.label}"), -thresholds.severe_drop,
+                         "<", "relative drop", g.n_diverged) if g.n else
+                 _no_evidence("h", g, severe, -thresholds.severe_drop, "<", "every run diverged", g.n_diverged),
+                 # (its interval is 1 - fraction removed's: the same coverage)
+                 Finding("h", g, ratio, drop_ratio(pairs[1], pairs[2], intervals, f"h-ratio|{key}|{g.label}"),
+                         1.0 - thresholds.most_of_the_drop, ">", "fraction removed", _left_out(g, ws))
+                 if pairs is not None else
+                 _no_evidence("h", g, ratio, 1.0 - thresholds.most_of_the_drop, ">", "no pair of complete runs",
+                              _left_out(g, ws))]
+        for finding in lines:
+            decide_family([finding], level, min_seeds, None)
+        out += lines
     # b and e: the fraction of WS-TD3's drop a method removes
     for claim_thresholds, names, correct in (
             ((("b1", 0.0, ">"), ("b2", thresholds.most_of_the_drop, ">")), ("ws_td3_q", "ws_td3_qbuf"), None),

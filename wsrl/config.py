@@ -219,6 +219,12 @@ def _check_semantics(config: dict) -> None:
         problems.append(f"config.phases.collection_steps must be at least config.td3.batch_size ({td3['batch_size']})")
     if td3["random_steps"] < td3["batch_size"]:
         problems.append(f"config.td3.random_steps must be at least config.td3.batch_size ({td3['batch_size']})")
+    sac = config["sac"]
+    if phases["collection_steps"] < sac["batch_size"]:
+        problems.append(f"config.phases.collection_steps must be at least config.sac.batch_size ({sac['batch_size']})")
+    if not sac["log_std_min"] < sac["initial_log_std"] < sac["log_std_max"]:
+        problems.append(f"config.sac.initial_log_std ({sac['initial_log_std']}) must lie strictly between "
+                        f"log_std_min ({sac['log_std_min']}) and log_std_max ({sac['log_std_max']})")
     policy_evaluations = len(range(pre_policy + config["evaluation"]["every_steps"], phases["total_steps"] + 1,
                                    config["evaluation"]["every_steps"]))
     if config["metrics"]["final_evaluations"] > policy_evaluations:

@@ -7,7 +7,7 @@ description: >
 type: object
 additionalProperties: false
 required: [device, torch_threads, precision, seeds, sources, behaviour, phases, evaluation, divergence, resume, statistics, metrics,
-           findings, td3, demonstrations, bc, envs, methods, diagnostics, resources]
+           findings, td3, sac, demonstrations, bc, envs, methods, diagnostics, resources]
 definitions:
   positive_int: {type: integer, minimum: 1}
   # Steps of one run: at most 1e9 (1,000 times the paper's 1M-step runs; a larger count is a typo).
@@ -212,6 +212,32 @@ properties:
       random_steps:
         description: uniform-random steps before updates start, for TD3 from scratch (experts and baseline)
         $ref: "#/definitions/non_negative_int"
+  sac:
+    description: >
+      SAC hyperparameters (base of ws_sac and ccl_pqd_sac; CleanRL's sac_continuous_action.py settings); its
+      networks' hidden sizes and the buffer size are config.td3's (π_β's network is the Gaussian's mean)
+    type: object
+    additionalProperties: false
+    required: [batch_size, actor_lr, critic_lr, temperature_lr, discount, tau, policy_frequency, log_std_min,
+               log_std_max, initial_log_std, initial_temperature]
+    properties:
+      batch_size: {$ref: "#/definitions/positive_int"}
+      actor_lr: {$ref: "#/definitions/positive_number"}
+      critic_lr: {$ref: "#/definitions/positive_number"}
+      temperature_lr: {$ref: "#/definitions/positive_number"}
+      discount: {$ref: "#/definitions/probability"}
+      tau: {$ref: "#/definitions/probability"}
+      policy_frequency:
+        description: critic updates between two rounds of actor and temperature updates, and the updates per round
+        $ref: "#/definitions/positive_int"
+      log_std_min: {type: number}
+      log_std_max: {type: number}
+      initial_log_std:
+        description: log σ of the warm-started Gaussian at step 0, in every state (README "Methods" measures it)
+        type: number
+      initial_temperature:
+        description: the temperature α at step 0 of a warm start (README "Methods" measures it)
+        $ref: "#/definitions/positive_number"
   demonstrations:
     type: object
     additionalProperties: false

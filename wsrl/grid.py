@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from wsrl import methods, tables
+from wsrl import bases, methods, tables
 
 NO_ALPHA = "none"
 NO_LEVEL = "none"  # TD3 from scratch has no expert level
@@ -336,28 +336,30 @@ def study_runs(config: dict, env: str | None = None) -> list[RunKey]:
 def pretrain_id(method: str, alpha_tag: str) -> str | None:
     """Identity of a run's collection + critic-only phases.
 
-    Methods that leave those phases as TD3's share one pretraining per set of loaded
-    parts ("actor", "actor+critic", "actor+critic+buffer"); a method that changes them
-    gets its own, named "<method>-<alpha>"; a method with its own runner (PPO) has none.
+    Methods that leave those phases as their base's share one pretraining per base and set of loaded
+    parts ("actor", "actor+critic", "actor+critic+buffer" on TD3; "actor@sac" on SAC); a method that
+    changes them gets its own, named "<method>-<alpha>"; a method with its own runner (PPO) has none.
     """
     method_def = methods.get(method)
     if method_def.runner is not None:
         return None
     if method_def.changes_pretraining:
         return f"{method}-{alpha_tag}"
-    return "+".join(method_def.loads)
+    parts = "+".join(method_def.loads)
+    return parts if method_def.base == bases.DEFAULT else f"{parts}@{method_def.base}"
 
 
-def resolve_pretrain(pretrain: str) -> tuple[str | None, str, tuple[str, ...]]:
-    """(method or None for plain TD3, alpha tag, loaded parts) of a pretraining id."""
+def resolve_pretrain(pretrain: str) -> tuple[str | None, str, tuple[str, ...], str]:
+    """(method or None for the plain base, alpha tag, loaded parts, base) of a pretraining id."""
     if "-" in pretrain:
         method, alpha_tag = pretrain.split("-", 1)
-        return method, alpha_tag, methods.get(method).loads
-    parts = tuple(pretrain.split("+"))
+        return method, alpha_tag, methods.get(method).loads, methods.get(method).base
+    parts_tag, _, base = pretrain.partition("@")
+    parts = tuple(parts_tag.split("+"))
     unknown = set(parts) - {methods.ACTOR, methods.CRITIC, methods.BUFFER}
-    if unknown or methods.ACTOR not in parts:
+    if unknown or methods.ACTOR not in parts or (base and base not in bases.BASES):
         raise ValueError(f"bad pretraining id {pretrain!r}")
-    return None, NO_ALPHA, parts
+    return None, NO_ALPHA, parts, base or bases.DEFAULT
 
 
 # --- diagnostics ------------------------------------------------------------------------------------------

@@ -86,7 +86,6 @@ class OffPolicyRun:
         self.elapsed_before = 0.0  # wall seconds of the stages this run was forked from
         spec = agent.spec
         self.low, self.high = spec.action_low, spec.action_high
-        self.noise_scale = agent.hp.exploration_noise * (spec.action_high - spec.action_low) / 2
         self.obs = None
         self.resume: Resume | None = None  # saves the run's state on schedule and on SIGTERM
         self.stage_state: Callable[[], dict] = dict  # what the stage adds to a saved state
@@ -99,8 +98,7 @@ class OffPolicyRun:
     def _action(self, phase: str) -> np.ndarray:
         if phase == COLLECTION and self.phases.random_collection:
             return self.rng.uniform(self.low, self.high).astype(np.float32)
-        action = self.agent.act(self.obs) + self.rng.normal(0.0, self.noise_scale)
-        return np.clip(action, self.low, self.high).astype(np.float32)
+        return self.agent.explore(self.obs, self.rng)  # the base's exploration (TD3: added noise)
 
     # --- the loop ---------------------------------------------------------------------------------
     def advance(self, until: int, on_eval: Callable[[dict], None] | None = None) -> None:

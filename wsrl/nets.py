@@ -78,33 +78,35 @@ class TwinCritic(nn.Module):
     Weights are stacked as [2, fan_in, fan_out], so both critics cost one GEMM per layer
     instead of two. Each critic is initialised like nn.Linear (U(-1/sqrt(fan_in), +)).
     `q1` runs critic 1 alone, for the actor loss and every other Q-based quantity.
+    `count=1` is DDPG's single critic (the same code, a stack of one).
     """
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: list[int]):
+    def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], count: int = 2):
         super().__init__()
         sizes = [obs_dim + act_dim, *hidden, 1]
+        self.count = count
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
         for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
             bound = 1.0 / math.sqrt(fan_in)
-            self.weights.append(nn.Parameter(torch.empty(2, fan_in, fan_out).uniform_(-bound, bound)))
-            self.biases.append(nn.Parameter(torch.empty(2, 1, fan_out).uniform_(-bound, bound)))
+            self.weights.append(nn.Parameter(torch.empty(count, fan_in, fan_out).uniform_(-bound, bound)))
+            self.biases.append(nn.Parameter(torch.empty(count, 1, fan_out).uniform_(-bound, bound)))
 
     def forward(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        """Both critics: [2, batch]."""
+        """Every critic: [count, batch]."""
         x = torch.cat([obs, act], dim=-1)
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
-            x = torch.baddbmm(b, x.expand(2, *x.shape[-2:]), w) if i == 0 else torch.baddbmm(b, x, w)
+            x = torch.baddbmm(b, x.expand(self.count, *x.shape[-2:]), w) if i == 0 else torch.baddbmm(b, x, w)
             if i < last:
                 x = torch.relu(x) if torch.is_grad_enabled() else torch.relu_(x)  # (no graph: in place)
         return x.squeeze(-1)
 
     @torch.no_grad()
     def forward_taped(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-        """Both critics on x = concat(s, a) [batch, in] (as `forward`): [2, batch], and each layer's input."""
+        """Every critic on x = concat(s, a) [batch, in] (as `forward`): [count, batch], and each layer's input."""
         inputs, last = [], len(self.weights) - 1
-        h = x.expand(2, *x.shape[-2:])
+        h = x.expand(self.count, *x.shape[-2:])
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             inputs.append(h)  # (each layer's input is its own tensor: the ReLU below runs in place)
             h = torch.baddbmm(b, h, w)
@@ -115,7 +117,7 @@ class TwinCritic(nn.Module):
     @torch.no_grad()
     def backward_taped(self, inputs: list[torch.Tensor], grad_q: torch.Tensor) -> None:
         """Write into each parameter's .grad the gradient of a loss whose gradient at the critics' outputs is
-        grad_q [2, batch]: per layer y = x W + b, dW = xᵀ dy, db = Σ dy, dx = dy Wᵀ, ReLU' = [x > 0]."""
+        grad_q [count, batch]: per layer y = x W + b, dW = xᵀ dy, db = Σ dy, dx = dy Wᵀ, ReLU' = [x > 0]."""
         grad = grad_q.unsqueeze(-1)
         for i in reversed(range(len(self.weights))):
             w, x = self.weights[i], inputs[i]
@@ -152,3 +154,47 @@ class TwinCritic(nn.Module):
             if i < last:
                 x = torch.relu(x)
         return x.squeeze(-1)
+
+
+class GaussianActor(nn.Module):
+    """SAC's tanh-squashed Gaussian policy: u ~ N(μ(s), σ(s)²), a = center + scale * tanh(u).
+
+    `net` is the deterministic Actor's MLP with μ(s) its output, so a wsrl actor's state dict loads as the
+    mean and the mean action center + scale * tanh(μ(s)) (`forward`, what evaluation acts with) is then that
+    actor's action. log σ(s) is a linear head on the last hidden layer, squashed into [log_std_min, log_std_max]
+    as CleanRL's SAC does; `initial_log_std` starts it at one value everywhere (its weights zero)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], action_low, action_high,
+                 log_std_min: float, log_std_max: float, initial_log_std: float):
+        super().__init__()
+        self.net = mlp([obs_dim, *hidden, act_dim])
+        self.log_std = nn.Linear(hidden[-1], act_dim)
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+        nn.init.zeros_(self.log_std.weight)
+        squashed = 2 * (initial_log_std - log_std_min) / (log_std_max - log_std_min) - 1  # tanh of the bias
+        nn.init.constant_(self.log_std.bias, math.atanh(squashed))
+        low = torch.as_tensor(action_low, dtype=torch.float32)
+        high = torch.as_tensor(action_high, dtype=torch.float32)
+        self.register_buffer("center", (high + low) / 2)
+        self.register_buffer("scale", (high - low) / 2)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """The mean action center + scale * tanh(μ(s)) (evaluation's action)."""
+        return self.center + self.scale * torch.tanh(self.net(obs))
+
+    def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(μ(s), log σ(s)), both pre-tanh."""
+        features = self.net[:-1](obs)
+        squashed = torch.tanh(self.log_std(features))
+        log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (squashed + 1)
+        return self.net[-1](features), log_std
+
+    def sample(self, obs: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reparameterised a = center + scale * tanh(μ + σ ε) for standard-normal ε = `noise`, and log π(a|s):
+        the Gaussian's log-density of u minus the tanh correction Σ log(scale (1 - tanh²u) + 1e-6)."""
+        mean, log_std = self.distribution(obs)
+        u = mean + log_std.exp() * noise
+        y = torch.tanh(u)
+        gaussian = -0.5 * noise.square() - log_std - 0.5 * math.log(2 * math.pi)  # log N(u; μ, σ), (u-μ)/σ = ε
+        log_prob = (gaussian - torch.log(self.scale * (1 - y.square()) + 1e-6)).sum(-1)
+        return self.center + self.scale * y, log_prob

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from wsrl import grid, methods
+from wsrl import bases, grid, methods
 
 # (obs, action) of each env as the agent sees it (tests check them against the envs).
 ENV_DIMS = {"HalfCheetah-v5": (17, 6), "Hopper-v5": (11, 3), "Ant-v5": (105, 8), "Humanoid-v5": (348, 17),
@@ -33,7 +33,10 @@ REFERENCE_DIMS, REFERENCE_HIDDEN, REFERENCE_BATCH = (17, 6), (256, 256), 256
 # end to end (README "Runtimes": updates, acting, buffer, evaluation); the env's share is removed below.
 POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_qbuf": 7.34,
                          "bc_policy_penalty": 6.78, "grad_clip": 7.12, "lr_reduction": 7.33, "ccl_bc": 7.74,
-                         "bc_q_penalty": 7.97, "perturbation": 8.00, "ccl_pqd": 8.44, "ppo_ws": 0.83}
+                         "bc_q_penalty": 7.97, "perturbation": 8.00, "ccl_pqd": 8.44, "ppo_ws": 0.83,
+                         # the other bases: TD3's update share scaled by their update rate relative to ws_td3's in
+                         # one benchmark process (benchmarks/td3_update.py: 1.047, 0.521, 0.373), not end to end
+                         "ws_ddpg": 6.36, "ws_sac": 12.38, "ccl_pqd_sac": 17.13}
 CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 policy step (pretraining: 133-170 s)
 ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes
 PROCESS_MB = 600  # python, torch, MuJoCo, gymnasium: the peak RSS of a smoke job is 340-440 MB
@@ -99,7 +102,8 @@ def job_seconds(config: dict, rule: str, wildcards: dict) -> float:
         runs = len(grid.expert_seeds(config, env)) if rule == "train_expert" else 1  # every candidate, at worst
         return runs * run_seconds(config, env, "td3", random, 0, max(steps - random, 0), random_collection=True)
     if rule == "pretrain":
-        method = grid.resolve_pretrain(wildcards["pretrain"])[0]
+        method, _, _, base = grid.resolve_pretrain(wildcards["pretrain"])
+        method = method or ("td3" if base == bases.DEFAULT else f"ws_{base}")  # the plain base's warm start
         return run_seconds(config, env, method, phases["collection_steps"], phases["critic_only_steps"], 0)
     if rule == "warmstart":
         method = wildcards["method"]

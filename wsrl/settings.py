@@ -14,7 +14,7 @@ import functools
 import json
 from pathlib import Path
 
-from wsrl import grid
+from wsrl import bases, grid
 
 
 def _canonical(settings):
@@ -36,6 +36,13 @@ def _runtime(config: dict, env: str) -> dict:
 def _off_policy(config: dict) -> dict:
     """TD3's settings as every warm-start run uses them (random_steps is for runs from scratch only)."""
     return {k: v for k, v in config["td3"].items() if k != "random_steps"}
+
+
+def _base(config: dict, base: str) -> dict:
+    """A warm-start run's base algorithm and its settings (TD3's as they always were: no rerun of built studies)."""
+    if base == bases.DEFAULT:
+        return {"td3": _off_policy(config)}
+    return {"base": base, "td3": _off_policy(config), **{s: config[s] for s in bases.get(base).sections if s != "td3"}}
 
 
 @_canonical
@@ -103,9 +110,9 @@ def bc_source(config: dict, env: str, source: str) -> dict:
 @_canonical
 def pretrain(config: dict, env: str, pretrain_id: str) -> dict:
     """The collection and critic-only phases: stored in the checkpoint, compared at every fork."""
-    method = grid.resolve_pretrain(pretrain_id)[0]
+    method, _, _, base = grid.resolve_pretrain(pretrain_id)
     phases = config["phases"]
-    return {**_runtime(config, env), "td3": _off_policy(config), "evaluation": config["evaluation"],
+    return {**_runtime(config, env), **_base(config, base), "evaluation": config["evaluation"],
             "phases": {k: phases[k] for k in ("collection_steps", "critic_only_steps")},
             "method": grid.method_options(config, method) if method else None}
 

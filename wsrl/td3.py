@@ -11,7 +11,9 @@ method subclasses `TD3` and overrides only what it changes:
   * `actor_lr`                the actor's learning rate;
   * `load_actor(state)`       how the behavioural policy enters the agent (e.g. a frozen copy);
   * `current_alpha()`         the α in effect, logged with every evaluation (e.g. a schedule).
-Everything else (sampling, the delayed update, target networks, logging) is shared.
+Everything else (sampling, the delayed update, target networks, logging) is shared. Other base
+algorithms (wsrl.ddpg, wsrl.sac) subclass it too, and the loop, buffer, phases, evaluation, fork and
+resume are the same for all of them (wsrl.bases lists them).
 
 The update runs without autograd's graph where it can (the study's hot path): the critic's and
 the MLP actor's backward passes are derived by hand in wsrl.nets (the same ops autograd runs), and
@@ -121,6 +123,7 @@ def soft_update(target: torch.nn.Module, source: torch.nn.Module, tau: float) ->
 class TD3:
     # Attributes saved in checkpoints and restored at a fork; subclasses append theirs.
     state_attributes = ("actor", "actor_target", "critic", "critic_target", "actor_opt", "critic_opt")
+    critic_count = 2  # clipped double Q: two critics, the target takes their minimum
 
     def __init__(self, spec: EnvSpec, hp: TD3Config, device: str = "cpu", seed: int = 0,
                  alpha: float | None = None, options: dict | None = None):
@@ -133,7 +136,7 @@ class TD3:
         hidden = list(hp.hidden_sizes)
         self.actor = self.make_actor().to(self.device)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
-        self.critic = TwinCritic(spec.obs_dim, spec.act_dim, hidden).to(self.device)
+        self.critic = TwinCritic(spec.obs_dim, spec.act_dim, hidden, self.critic_count).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         # The actor's trainable parameters (a method may freeze part of its actor).
         self.actor_params = [p for p in self.actor.parameters() if p.requires_grad]
@@ -144,6 +147,7 @@ class TD3:
         self.action_low = torch.as_tensor(spec.action_low, device=self.device)
         self.action_high = torch.as_tensor(spec.action_high, device=self.device)
         self.action_scale = (self.action_high - self.action_low) / 2
+        self.noise_scale = hp.exploration_noise * (spec.action_high - spec.action_low) / 2  # (numpy: acting)
         self.critic_updates = 0
         self.log = RunningMeans()
         self.eager = False  # True: every gradient by autograd (the update as it was; parity and benchmark)
@@ -158,6 +162,11 @@ class TD3:
     @property
     def actor_lr(self) -> float:
         return self.hp.actor_lr
+
+    @property
+    def policy_delay(self) -> int:
+        """Critic updates per actor (and target) update."""
+        return self.hp.policy_delay
 
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
         """Target policy smoothing: π'(s') + clip(N(0, σ), -c, c) * max_action, clipped to the range."""
@@ -270,7 +279,7 @@ class TD3:
     def _update(self, batch: Batch, update_policy: bool) -> None:
         self.update_critic(batch)
         self.critic_updates += 1
-        if self.critic_updates % self.hp.policy_delay == 0:
+        if self.critic_updates % self.policy_delay == 0:
             if update_policy:
                 self.update_actor(batch)
                 soft_update(self.actor_target, self.actor, self.hp.tau)
@@ -281,6 +290,11 @@ class TD3:
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs_t = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
         return self.actor(obs_t)[0].cpu().numpy()
+
+    def explore(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The training action: π(s) + N(0, exploration_noise · max_action), clipped to the range."""
+        action = self.act(obs) + rng.normal(0.0, self.noise_scale)
+        return np.clip(action, self.spec.action_low, self.spec.action_high).astype(np.float32)
 
     @torch.no_grad()
     def act_batch(self, obs: np.ndarray) -> np.ndarray:

@@ -14,6 +14,8 @@ from functools import cache
 from typing import Any
 from collections.abc import Callable
 
+from wsrl import bases
+
 # Parts of an expert a run may copy before it starts.
 ACTOR, CRITIC, BUFFER = "actor", "critic", "buffer"
 
@@ -22,7 +24,7 @@ ACTOR, CRITIC, BUFFER = "actor", "critic", "buffer"
 class Method:
     name: str
     summary: str
-    # Agent class (a TD3 subclass) built as agent(env_spec, td3_config, alpha, options, device, seed).
+    # Agent class (a subclass of its base's) built as agent(env_spec, hyperparameters, device, seed, alpha, options).
     agent: Callable[..., Any] | None
     # What the run copies from the behavioural policy / expert before step 0.
     loads: tuple[str, ...] = (ACTOR,)
@@ -40,6 +42,8 @@ class Method:
     from_scratch: bool = False
     # Runner for methods that are not off-policy TD3 variants (on-policy PPO); None = TD3 loop.
     runner: Callable[..., Any] | None = None
+    # The base algorithm the method changes (wsrl.bases: td3, ddpg, sac); its hyperparameters are the base's.
+    base: str = "td3"
 
     @property
     def needs_expert_critic(self) -> bool:
@@ -56,6 +60,9 @@ def registry() -> dict[str, Method]:
             continue  # a helper module (shared math), not a method
         if method.name in methods:
             raise RuntimeError(f"two modules define method {method.name!r}")
+        base = bases.get(method.base).agent
+        if method.agent is not None and not issubclass(method.agent, base):
+            raise RuntimeError(f"method {method.name!r} names base {method.base!r} but its agent is no {base.__name__}")
         methods[method.name] = method
     return dict(sorted(methods.items()))
 

@@ -13,7 +13,7 @@ import numpy as np
 import torch
 import yaml
 
-from wsrl import grid, methods
+from wsrl import bases, grid, methods
 from wsrl.buffer import ReplayBuffer
 from wsrl.divergence import Diverged
 from wsrl.envs import EnvSpec, env_spec, eval_seeds, make_env
@@ -21,7 +21,7 @@ from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_yaml
 from wsrl.loop import OffPolicyRun, Phases
 from wsrl.nets import Actor
-from wsrl.td3 import TD3, TD3Config
+from wsrl.td3 import TD3
 
 
 class StageError(RuntimeError):
@@ -60,11 +60,12 @@ def make_training_env(config: dict, env_id: str):
 
 
 def build_agent(method: str | None, alpha: float | None, spec: EnvSpec, config: dict,
-                device: torch.device, seed: int) -> TD3:
-    """The agent of `method` (None: plain TD3) with its α and options from config."""
-    hp = TD3Config.from_config(config["td3"])
+                device: torch.device, seed: int, base: str = bases.DEFAULT) -> TD3:
+    """The agent of `method` (None: the plain `base`) with its base's hyperparameters, its α and options."""
+    base_def = bases.get(methods.get(method).base if method is not None else base)
+    hp = base_def.hyperparameters(config)
     if method is None:
-        return TD3(spec, hp, device, seed)
+        return base_def.agent(spec, hp, device, seed)
     return methods.get(method).agent(spec, hp, device, seed, alpha=alpha, options=grid.method_options(config, method))
 
 
@@ -199,7 +200,11 @@ def start_from_behaviour(agent, config: dict, env_id: str, level: str, source: s
         if method is not None and (methods.get(method).changes_pretraining or methods.get(method).runner):
             raise StageError(f"{method} builds π_β into its own network and needs a wsrl actor's state dict; "
                              f"config.behaviour.{source}.file is a TorchScript module")
-        agent.adopt_actor(behaviour)
+        try:
+            agent.adopt_actor(behaviour)
+        except ValueError as exc:  # a base whose actor cannot be a given network (SAC's Gaussian)
+            raise StageError(f"{method or 'the pretraining'}: {exc}; config.behaviour.{source}.file is a "
+                             f"TorchScript module") from exc
     else:
         agent.load_actor(behaviour)
 

@@ -30,7 +30,7 @@ from wsrl.tables import curve_frame
 
 def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: str, seed: int) -> None:
     device = setup_torch(config)
-    method, alpha_tag, loads = grid.resolve_pretrain(pretrain_id)
+    method, alpha_tag, loads, base = grid.resolve_pretrain(pretrain_id)
     identity = {"env": env_id, "level": level, "source": source, "pretrain": pretrain_id, "seed": seed}
     out = grid.PRETRAIN_CHECKPOINT.format(**identity)
     job_settings = settings.pretrain(config, env_id, pretrain_id)
@@ -38,7 +38,7 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
     resume = Resume(Path(out).parent, job_settings, config["resume"]["every_steps"], label,
                     {"stage": "pretrain", **identity})
     env, spec = make_training_env(config, env_id)
-    agent = build_agent(method, grid.parse_alpha(alpha_tag), spec, config, device, seed)
+    agent = build_agent(method, grid.parse_alpha(alpha_tag), spec, config, device, seed, base)
     start_from_behaviour(agent, config, env_id, level, source, spec, resume, method)
     run = new_off_policy_run(config, env_id, seed, agent, env, Phases.warm_start(config["phases"]), label=label)
     if methods.CRITIC in loads:
