@@ -91,23 +91,25 @@ def panels(rng, n: int, scenario: str) -> list[tuple[tuple[str, ...], list[Group
         return [(tuple("a b1 b2 c d e f g h".split()), _groups(rng, n, specs + _others(rng)),
                  rng.normal(-20.0, 8.0, n))]
     # null: each claim's hypothesis false at its boundary
-    no_drop = [("ws_td3", math.nan, 0.0, START), ("ws_ddpg", math.nan, 0.0, START)]  # a, h: no drop
+    no_drop = [("ws_td3", math.nan, 0.0, START)]
     boundaries = [ws, ("ws_td3_q", math.nan, PAPER_DROP, WS_FINAL),  # b1: removes none of the drop
                   ("ws_td3_qbuf", math.nan, 0.5 * PAPER_DROP, WS_FINAL),  # b2: removes exactly half
                   ("bc_q_penalty", 0.3, (1 - THRESHOLDS.not_reduced_margin) * PAPER_DROP, WS_FINAL),  # e: the margin
                   ("ppo_ws", math.nan, PAPER_DROP, WS_FINAL),  # f: alike WS-TD3
                   ("ccl_pqd", 0.01, PAPER_DROP, WS_FINAL), ("ccl_pqd", 0.0001, PAPER_DROP, WS_FINAL),  # c
-                  ("ws_sac", math.nan, 0.5 * PAPER_DROP, WS_FINAL)]  # h: exactly half of TD3's drop
+                  ("ws_sac", math.nan, 0.5 * PAPER_DROP, WS_FINAL),  # h: exactly half of TD3's drop
+                  ("ws_ddpg", math.nan, 2.0 * PAPER_DROP, WS_FINAL)]  # ... and exactly twice it
     front = [ws, ("ppo_ws", math.nan, *trade_off(1.0)),  # d: CCL-PQD a random point of the trade-off
              *[("ccl_pqd", a, *trade_off(rng.uniform())) for a in (0.01, 0.0001)], *_others(rng)]
-    return [(("a", "h"), _groups(rng, n, no_drop), None),
+    return [(("a",), _groups(rng, n, no_drop), None),
             (("b1", "b2", "c", "e", "f", "g", "h"), _groups(rng, n, boundaries), rng.normal(0.0, 8.0, n)),
             (("d",), _groups(rng, n, front), None)]
 
 
 # Under the null scenario, the lines whose hypothesis is false (b1 on ws_td3_qbuf, which removes half, is not).
 NULL_LINES = ("a: ws_td3:", "b1: ws_td3_q:", "b2: ws_td3_qbuf:", "b2: ws_td3_q:", "c", "d", "e", "f", "g",
-              "h: ws_ddpg: max drop", "h: ws_sac: ratio")
+              "h: ws_sac: ratio of its max drop to WS-TD3's (not much milder)",  # (h's drop line is a's rule)
+              "h: ws_ddpg: ratio of its max drop to WS-TD3's (not much deeper)")
 
 
 def supported_shares(n: int, studies: int, scenario: str, intervals: Intervals, resamples: int = 200,

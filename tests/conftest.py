@@ -10,9 +10,14 @@ import os
 from pathlib import Path
 
 import pytest
+import torch
 
 from helpers import SMOKE_CONFIG, snakemake
 from wsrl import config as study_config
+
+# One torch thread in the test process, as in every job of the study: the unit tests' small matrices run 2-3x
+# slower on two threads (measured: the parity test of ws_td3_q 21 s -> 7 s), and the cores go to Snakemake's jobs.
+torch.set_num_threads(1)
 
 
 @pytest.fixture(scope="session")

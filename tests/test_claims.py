@@ -234,19 +234,34 @@ def test_findings_of_a_bf16_study_say_they_are_not_the_papers_claims_tested(prec
 
 
 # --- h: the other bases degrade like TD3 ------------------------------------------------------------------------------
-def test_claim_h_tests_each_other_bases_drop_and_its_ratio_to_td3s():
-    ws = group("ws_td3", dip=60)
-    found = findings_of([ws, group("ws_ddpg", dip=55), group("ws_sac", dip=6)], claims=("h",))
-    lines = {(label, quantity): f for (claim, label, quantity), f in found.items() if claim == "h"}
-    assert set(lines) == {(m, q) for m in ("ws_ddpg", "ws_sac")
-                          for q in ("max drop of the mean curve over abs(m_0)", "ratio of its max drop to WS-TD3's")}
-    ddpg_ratio = lines["ws_ddpg", "ratio of its max drop to WS-TD3's"]
-    assert ddpg_ratio.estimate.point[0] == pytest.approx(55 / 60, rel=0.05) and ddpg_ratio.threshold == 0.5
-    assert lines["ws_ddpg", "max drop of the mean curve over abs(m_0)"].verdict == SUPPORTED
-    assert ddpg_ratio.verdict == SUPPORTED
-    assert lines["ws_sac", "max drop of the mean curve over abs(m_0)"].verdict == CONTRADICTED  # a mild dip
-    assert lines["ws_sac", "ratio of its max drop to WS-TD3's"].verdict == CONTRADICTED  # a tenth of TD3's
+def _h_lines(groups):
+    found = panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, 300, "test", ("a", "h"))
+    return [f for f in found if f.claim == "h"]
+
+
+def _verdicts(lines, method):
+    return [(f.quantity.split(" ")[0], f.expected, f.verdict) for f in lines if f.group.method == method]
+
+
+def test_claim_h_tests_each_other_bases_drop_and_that_its_ratio_to_td3s_is_within_half_and_double():
+    lines = _h_lines([group("ws_td3", dip=60), group("ws_ddpg", dip=55), group("ws_sac", dip=6)])
+    assert {f.group.method for f in lines} == {"ws_ddpg", "ws_sac"} and len(lines) == 6
+    ratio = [f for f in lines if f.group.method == "ws_ddpg" and f.quantity.startswith("ratio")]
+    assert [f.threshold for f in ratio] == [0.5, 2.0]
+    assert ratio[0].estimate.point[0] == pytest.approx(55 / 60, rel=0.05)
+    assert _verdicts(lines, "ws_ddpg") == [("max", "<", SUPPORTED), ("ratio", ">", SUPPORTED), ("ratio", "<", SUPPORTED)]
+    # a mild dip: not severe, and a tenth of TD3's drop
+    assert _verdicts(lines, "ws_sac") == [("max", "<", CONTRADICTED), ("ratio", ">", CONTRADICTED),
+                                          ("ratio", "<", SUPPORTED)]
+    deeper = _h_lines([group("ws_td3", dip=30), group("ws_ddpg", dip=90)])  # 3x TD3's drop: not similar
+    assert ("ratio", "<", CONTRADICTED) in _verdicts(deeper, "ws_ddpg")
+
+
+def test_claim_h_ratio_is_undecided_where_td3s_own_drop_is_not_severe():
+    lines = _h_lines([group("ws_td3", dip=5), group("ws_sac", dip=6)])
+    ratio = [f for f in lines if f.quantity.startswith("ratio")]
+    assert all(f.verdict == INCONCLUSIVE and f.estimate is None and "not severe" in f.detail for f in ratio)
 
 
 def test_claim_h_without_the_other_bases_has_no_lines():
-    assert not [f for f in findings_of([group("ws_td3", dip=60)], claims=("h",)).values() if f.claim == "h"]
+    assert not _h_lines([group("ws_td3", dip=60)])

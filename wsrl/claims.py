@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.stats
 
-from wsrl import methods
+from wsrl import bases, methods
 from wsrl.metrics import VALUE, GroupCurves, outcomes, pareto_front
 from wsrl.statistics import CONTRADICTED, INCONCLUSIVE, SUPPORTED, Estimates, Intervals, decide, holm, opposite
 
@@ -83,10 +83,12 @@ CLAIMS = {
     "h": Claim("warm-started DDPG and SAC degrade like TD3",
                "\"We use TD3 as the off-policy RL algorithm for our experiments but other methods built on the "
                "same fundamental core, like SAC and DDPG, exhibit similar degradation.\" (section 3)",
-               "for each of ws_ddpg and ws_sac (wsrl.bases), two lines, each its own test (the claim is their "
-               "conjunction): its max drop under claim a's rule (below -{severe_drop:g} of abs(m_0)), and the "
-               "ratio of its mean curve's max drop to WS-TD3's (seeds paired, resampled jointly) above "
-               "1 - {most_of_the_drop:g}: it keeps at least that share of TD3's drop"),
+               "for each of ws_ddpg and ws_sac (wsrl.bases), three lines, each its own test (the claim is their "
+               "conjunction): its max drop under claim a's rule (below -{severe_drop:g} of abs(m_0)), and the ratio "
+               "of its mean curve's max drop to WS-TD3's (seeds paired, resampled jointly) above 1 - "
+               "{most_of_the_drop:g} and below 1 / (1 - {most_of_the_drop:g}): similar, neither much milder nor much "
+               "deeper. The ratio lines are decided only where claim a holds (a ratio to a drop that is not severe "
+               "says nothing) and are inconclusive otherwise"),
 }
 OTHER_BASES = ("ws_ddpg", "ws_sac")  # claim h: the plain warm start of each other base
 
@@ -238,7 +240,7 @@ def off_the_front(method: str, complete_runs: int, diverged_runs: int, min_seeds
     definition = methods.get(method)
     if definition.needs_expert_critic:
         return "starts from the expert's critic"
-    if definition.base != "td3":  # the front compares constraints on the paper's base; claim h the bases
+    if definition.base != bases.DEFAULT:  # the front compares constraints on the paper's base; claim h the bases
         return f"base {definition.base}"
     if definition.from_scratch:
         return "from scratch"
@@ -331,17 +333,25 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
     out.append(a)
     # h: the other bases' plain warm starts degrade, and about as much as TD3's
     for g in (by[name, None] for name in OTHER_BASES if (name, None) in by):
-        severe, ratio = "max drop of the mean curve over abs(m_0)", "ratio of its max drop to WS-TD3's"
+        severe = "max drop of the mean curve over abs(m_0)"
         pairs = pairs_with(ws, g)
         lines = [Finding("h", g, severe, relative_drop(g, intervals, f"h|{key}|{g.label}"), -thresholds.severe_drop,
                          "<", "relative drop", g.n_diverged) if g.n else
-                 _no_evidence("h", g, severe, -thresholds.severe_drop, "<", "every run diverged", g.n_diverged),
-                 # (its interval is 1 - fraction removed's: the same coverage)
-                 Finding("h", g, ratio, drop_ratio(pairs[1], pairs[2], intervals, f"h-ratio|{key}|{g.label}"),
-                         1.0 - thresholds.most_of_the_drop, ">", "fraction removed", _left_out(g, ws))
-                 if pairs is not None else
-                 _no_evidence("h", g, ratio, 1.0 - thresholds.most_of_the_drop, ">", "no pair of complete runs",
-                              _left_out(g, ws))]
+                 _no_evidence("h", g, severe, -thresholds.severe_drop, "<", "every run diverged", g.n_diverged)]
+        keeps = 1.0 - thresholds.most_of_the_drop
+        estimate = (drop_ratio(pairs[1], pairs[2], intervals, f"h-ratio|{key}|{g.label}")
+                    if pairs is not None and a.verdict == SUPPORTED else None)
+        for threshold, expected, side in ((keeps, ">", "not much milder"), (1.0 / keeps, "<", "not much deeper")):
+            ratio = f"ratio of its max drop to WS-TD3's ({side})"  # within [1 - m, 1 / (1 - m)]
+            if pairs is None:
+                lines.append(_no_evidence("h", g, ratio, threshold, expected, "no pair of complete runs",
+                                          _left_out(g, ws)))
+            elif a.verdict != SUPPORTED:
+                lines.append(_no_evidence("h", g, ratio, threshold, expected, "WS-TD3's drop is not severe here "
+                                          "(claim a): a ratio to it says nothing", _left_out(g, ws)))
+            else:  # (its interval is 1 - fraction removed's: the same coverage)
+                lines.append(Finding("h", g, ratio, estimate, threshold, expected, "fraction removed",
+                                     _left_out(g, ws)))
         for finding in lines:
             decide_family([finding], level, min_seeds, None)
         out += lines

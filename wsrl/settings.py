@@ -39,10 +39,15 @@ def _off_policy(config: dict) -> dict:
 
 
 def _base(config: dict, base: str) -> dict:
-    """A warm-start run's base algorithm and its settings (TD3's as they always were: no rerun of built studies)."""
+    """A warm-start run's base algorithm and the settings it reads (TD3's as they always were: no rerun of built
+    studies; DDPG has no smoothing and no delay; SAC reads config.td3's network and buffer sizes only)."""
     if base == bases.DEFAULT:
         return {"td3": _off_policy(config)}
-    return {"base": base, "td3": _off_policy(config), **{s: config[s] for s in bases.get(base).sections if s != "td3"}}
+    unused = {"ddpg": ("policy_noise", "noise_clip", "policy_delay")}.get(base, ())
+    td3 = {k: v for k, v in _off_policy(config).items() if k not in unused}
+    if base == "sac":
+        td3 = {k: td3[k] for k in ("hidden_sizes", "buffer_size")}
+    return {"base": base, "td3": td3, **{s: config[s] for s in bases.get(base).sections if s != "td3"}}
 
 
 @_canonical

@@ -5,8 +5,9 @@ With μ_a(s) = center + scale · tanh(μ(s)) the mean action and α the confiden
     g⊥  = g_D where g_D·g_Q > 0, else its rejection from g_Q                    (eqs. 10-11)
 and the actor's parameters descend
     α ∇_θ L_π  +  (1 - α) (∂μ_a/∂θ)ᵀ g⊥                                          (eq. 12 on SAC)
-SAC's whole loss (entropy term and the Q of the sampled action) takes g_Q's place, so α = 1 is exactly SAC
-and the constraint never opposes Q ascent at the mean. Changes relative to SAC: `actor_gradient_terms`.
+SAC's whole loss (entropy term and min Q of the sampled action) takes g_Q's place, so α = 1 is exactly SAC;
+as in ccl_pqd, g⊥ never opposes Q1's ascent at the mean action (SAC's loss follows min(Q1, Q2) at a sample,
+so that is the nearest statement the constraint can make). Changes relative to SAC: `actor_gradient_terms`.
 """
 
 import torch
