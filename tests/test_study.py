@@ -370,11 +370,14 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
         expected |= {"g"} if panel in diagnosed else set()
         expected |= {"h"} if ran & {"ws_ddpg", "ws_sac"} else set()
         assert found == expected, (panel, found)
-    h = table[table["claim"] == "h"]  # two lines per other base and panel: its drop, its ratio to TD3's
-    assert len(h) == 2 * len(h[["env", "expert_level", "source", "method"]].drop_duplicates())
+    h = table[table["claim"] == "h"]  # three lines per other base and panel: its drop, its ratio to TD3's (2 sides)
+    assert len(h) == 3 * len(h[["env", "expert_level", "source", "method"]].drop_duplicates())
     assert set(h["method"]) == {"ws_ddpg", "ws_sac"} & set(smoke_config["methods"])
     assert (table["quote"] == table["claim"].map(lambda c: CLAIMS[c].quote)).all()
-    tested = table[table["claim"] != "d"]
+    undecided = table["value"].isna()  # a line without evidence says why (here: h's ratio where a is not severe)
+    assert (table.loc[undecided, "verdict"] == "inconclusive").all()
+    assert table.loc[undecided, "notes"].str.len().gt(0).all()
+    tested = table[(table["claim"] != "d") & ~undecided]
     assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
     assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
     assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
