@@ -249,7 +249,8 @@ def test_claim_h_tests_each_other_bases_drop_and_that_its_ratio_to_td3s_is_withi
     ratio = [f for f in lines if f.group.method == "ws_ddpg" and f.quantity.startswith("ratio")]
     assert [f.threshold for f in ratio] == [0.5, 2.0]
     assert ratio[0].estimate.point[0] == pytest.approx(55 / 60, rel=0.05)
-    assert _verdicts(lines, "ws_ddpg") == [("max", "<", SUPPORTED), ("ratio", ">", SUPPORTED), ("ratio", "<", SUPPORTED)]
+    assert _verdicts(lines, "ws_ddpg") == [("max", "<", SUPPORTED), ("ratio", ">", SUPPORTED),
+                                           ("ratio", "<", SUPPORTED)]
     # a mild dip: not severe, and a tenth of TD3's drop
     assert _verdicts(lines, "ws_sac") == [("max", "<", CONTRADICTED), ("ratio", ">", CONTRADICTED),
                                           ("ratio", "<", SUPPORTED)]
