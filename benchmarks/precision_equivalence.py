@@ -46,12 +46,12 @@ def main() -> None:
     config = study_config.load([args.config])
     fp32, bf16 = curves_of(args.fp32), curves_of(args.bf16)
     groups = ["env", "expert_level", "source", "method", "alpha"]
-    both = fp32[groups].drop_duplicates().merge(bf16[groups].drop_duplicates(), on=groups)
-    fp32, bf16 = (c.merge(both, on=groups) for c in (fp32, bf16))
+    runs = [*groups, "seed"]  # the runs both builds have (the pairs), and only those, on both sides
+    both = fp32[runs].drop_duplicates().merge(bf16[runs].drop_duplicates(), on=runs)
+    fp32, bf16 = (c.merge(both, on=runs) for c in (fp32, bf16))
     starts = {m: grid.policy_start(config, m) for m in both["method"]}
     final = config["metrics"]["final_evaluations"]
-    runs = run_table(fp32, starts, final).merge(run_table(bf16, starts, final), on=[*groups, "seed"],
-                                                 suffixes=("_fp32", "_bf16"))
+    runs = run_table(fp32, starts, final).merge(run_table(bf16, starts, final), on=runs, suffixes=("_fp32", "_bf16"))
     print(f"paired bf16 - fp32 per run; mean over seeds with its {args.confidence:.0%} Student-t interval; "
           f"fp32's seed-to-seed SD\n")
     print("| method | α | metric | seeds | fp32 mean | bf16 mean | bf16 - fp32 | interval | fp32 seed SD | within |")
@@ -72,9 +72,9 @@ def main() -> None:
     verdicts = []
     for precision, curves in (("fp32", fp32), ("bf16", bf16)):
         table = findings({**config, "precision": precision}, curves, None)
-        verdicts.append(table.set_index(["claim", "method", "alpha", "quantity"])[["value", "ci_low", "ci_high",
-                                                                                   "verdict"]])
-    side = verdicts[0].join(verdicts[1], lsuffix="_fp32", rsuffix="_bf16", how="outer")
+        verdicts.append(table[["claim", "method", "alpha", "quantity", "value", "ci_low", "ci_high", "verdict"]])
+    side = verdicts[0].merge(verdicts[1], on=["claim", "method", "alpha", "quantity"], how="outer",
+                             suffixes=("_fp32", "_bf16")).set_index(["claim", "method", "alpha", "quantity"])
     print("\n| claim | method | α | quantity | fp32 value [interval] | verdict | bf16 value [interval] | verdict |")
     print("|---|---|---|---|---|---|---|---|")
     same = True
