@@ -156,31 +156,23 @@ class TwinCritic(nn.Module):
         return x.squeeze(-1)
 
 
-class GaussianActor(nn.Module):
+class GaussianActor(Actor):
     """SAC's tanh-squashed Gaussian policy: u ~ N(μ(s), σ(s)²), a = center + scale * tanh(u).
 
-    `net` is the deterministic Actor's MLP with μ(s) its output, so a wsrl actor's state dict loads as the
-    mean and the mean action center + scale * tanh(μ(s)) (`forward`, what evaluation acts with) is then that
-    actor's action. log σ(s) is a linear head on the last hidden layer, squashed into [log_std_min, log_std_max]
-    as CleanRL's SAC does; `initial_log_std` starts it at one value everywhere (its weights zero)."""
+    The deterministic Actor with μ(s) its MLP's output, so a wsrl actor's state dict loads as the mean and the
+    mean action center + scale * tanh(μ(s)) (Actor's `forward`, what evaluation acts with) is then that actor's
+    action. log σ(s) is a linear head on the last hidden layer, squashed into [log_std_min, log_std_max] as
+    CleanRL's SAC does; `initial_log_std` starts it at one value everywhere (its weights zero). Its gradients are
+    autograd's (SAC does not use the taped backward of a deterministic actor)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], action_low, action_high,
                  log_std_min: float, log_std_max: float, initial_log_std: float):
-        super().__init__()
-        self.net = mlp([obs_dim, *hidden, act_dim])
+        super().__init__(obs_dim, act_dim, hidden, action_low, action_high)
         self.log_std = nn.Linear(hidden[-1], act_dim)
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
         nn.init.zeros_(self.log_std.weight)
         squashed = 2 * (initial_log_std - log_std_min) / (log_std_max - log_std_min) - 1  # tanh of the bias
         nn.init.constant_(self.log_std.bias, math.atanh(squashed))
-        low = torch.as_tensor(action_low, dtype=torch.float32)
-        high = torch.as_tensor(action_high, dtype=torch.float32)
-        self.register_buffer("center", (high + low) / 2)
-        self.register_buffer("scale", (high - low) / 2)
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """The mean action center + scale * tanh(μ(s)) (evaluation's action)."""
-        return self.center + self.scale * torch.tanh(self.net(obs))
 
     def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(μ(s), log σ(s)), both pre-tanh."""
