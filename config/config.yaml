@@ -83,6 +83,8 @@ sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py 
   log_std_max: 2
   initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
   initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+  scratch_initial_temperature: 1.0 # SAC from scratch (method sac): CleanRL's α = 1
+  scratch_random_steps: 5000  # SAC from scratch: CleanRL's learning_starts
 
 demonstrations:
   episodes: 101
@@ -148,6 +150,10 @@ methods:                     # `seeds:` overrides config.seeds for one method
     alphas: [3.0e-6, 3.0e-5]
   bc_q_penalty:
     alphas: [3.0e-3, 3.0e-1]
+  ddpg:                      # DDPG from scratch: the DDPG base's reference line (Fig 12)
+    seeds: [0, 1, 2, 3, 4]
+  sac:                       # SAC from scratch (config.sac.scratch_*): the SAC base's reference line
+    seeds: [0, 1, 2, 3, 4]
   ws_ddpg:                   # base DDPG (OurDDPG): the paper's "other methods ... exhibit similar degradation"
     seeds: [0, 1, 2, 3, 4]
   ws_sac:                    # base SAC (config.sac)

@@ -82,6 +82,8 @@ sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py 
   log_std_max: 2
   initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
   initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+  scratch_initial_temperature: 1.0 # SAC from scratch (method sac): CleanRL's α = 1
+  scratch_random_steps: 200    # SAC from scratch: CleanRL's learning_starts
 
 demonstrations:
   episodes: 5
@@ -146,6 +148,8 @@ methods:
     alphas: [3.0e-5]
   bc_q_penalty:
     alphas: [3.0e-3]
+  ddpg: {}
+  sac: {}
   ws_ddpg: {}
   ws_sac: {}
   ccl_pqd_sac:

@@ -213,3 +213,30 @@ def test_ccl_pqd_sac_with_alpha_one_is_sac_and_below_one_adds_the_pqd_term_at_th
         bias_grad = ((1 - u**2) * constrained.actor.scale * g_perp).sum(0)
     output_bias = [i for i, p in enumerate(constrained.actor_params) if p is constrained.actor.net[-1].bias][0]
     torch.testing.assert_close(mixed[output_bias], 0.25 * sac[output_bias] + 0.75 * bias_grad, rtol=1e-5, atol=1e-8)
+
+
+# --- the bases from scratch (methods ddpg, sac) --------------------------------------------------------------
+def test_sac_from_scratch_starts_at_cleanrls_temperature_and_log_std_head_and_waits_its_random_steps(smoke_config):
+    from wsrl import bases, grid, settings
+    from wsrl.stages.common import build_agent
+
+    config = copy.deepcopy(smoke_config)
+    config["sac"].update(scratch_initial_temperature=0.7, scratch_random_steps=300)
+    warm, scratch = SACConfig.from_study(config), SACConfig.from_study(config, from_scratch=True)
+    assert (warm.initial_temperature, warm.initial_log_std) == (config["sac"]["initial_temperature"],
+                                                                config["sac"]["initial_log_std"])
+    assert (scratch.initial_temperature, scratch.initial_log_std) == (0.7, None)
+    agent = build_agent("sac", None, SPEC, config, "cpu", 0)
+    assert agent.temperature.value().item() == pytest.approx(0.7)
+    assert agent.actor.log_std.weight.abs().sum() > 0  # nn.Linear's initialisation, not a constant log σ
+    assert build_agent("ws_sac", None, SPEC, config, "cpu", 0).actor.log_std.weight.abs().sum() == 0
+    assert grid.policy_start(config, "sac") == 300 and bases.get("sac").random_steps(config) == 300
+    assert grid.policy_start(config, "ddpg") == grid.policy_start(config, "td3") == config["td3"]["random_steps"]
+    assert isinstance(build_agent("ddpg", None, SPEC, config, "cpu", 0), DDPG)
+    # The scratch keys are SAC-from-scratch settings only: a warm start's settings do not hold them.
+    before = settings.warmstart(config, grid.RunKey("HalfCheetah-v5", "5", "bc", "ws_sac", grid.NO_ALPHA, 0))
+    scratch_before = settings.scratch_baseline(config, "HalfCheetah-v5", "sac")
+    config["sac"]["scratch_initial_temperature"] = 0.9
+    assert settings.warmstart(config, grid.RunKey("HalfCheetah-v5", "5", "bc", "ws_sac", grid.NO_ALPHA, 0)) == before
+    assert settings.scratch_baseline(config, "HalfCheetah-v5", "sac") != scratch_before
+    assert "random_steps" in settings.scratch_baseline(config, "HalfCheetah-v5", "ddpg")["td3"]

@@ -95,16 +95,20 @@ def _check_curve(curve: pd.DataFrame, config: dict, phases_allowed: set[str]) ->
 
 
 # --- stage 1: train-expert -------------------------------------------------------------------------
-def test_td3_runs_and_expert_snapshots(smoke_study, smoke_config):
+def test_scratch_runs_and_expert_snapshots(smoke_study, smoke_config):
+    scratch = grid.baseline_runs(smoke_config)
+    assert {k.method for k in scratch} == {"td3", "ddpg", "sac"}  # every base's baseline is in the smoke study
+    for key in scratch:
+        curve = pd.read_parquet(smoke_study / key.curve)
+        _check_curve(curve, smoke_config, {"collection", "policy"})
+        assert (curve["method"] == key.method).all() and (curve["seed"] == key.seed).all()
+        assert curve["step"].iloc[-1] == smoke_config["phases"]["total_steps"]
+        random_steps = grid.policy_start(smoke_config, key.method)  # sac: config.sac.scratch_random_steps
+        assert (curve.loc[curve["step"] <= random_steps, "phase"] == "collection").all()
+        assert (curve.loc[curve["step"] > random_steps, "phase"] == "policy").all()
+        assert (smoke_study / key.directory / "config.yaml").is_file()
+    assert grid.policy_start(smoke_config, "sac") == smoke_config["sac"]["scratch_random_steps"]
     for env in smoke_config["envs"]:
-        for seed in grid.baseline_seeds(smoke_config, env):
-            curve = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=seed))
-            _check_curve(curve, smoke_config, {"collection", "policy"})
-            assert (curve["method"] == "td3").all() and (curve["seed"] == seed).all()
-            assert curve["step"].iloc[-1] == smoke_config["phases"]["total_steps"]
-            random_steps = smoke_config["td3"]["random_steps"]
-            assert (curve.loc[curve["step"] <= random_steps, "phase"] == "collection").all()
-            assert (smoke_study / grid.TD3_DIR.format(env=env, seed=seed) / "config.yaml").is_file()
         if not grid.has_td3_expert(smoke_config, env):
             continue
         expert_seed = grid.expert_seed(smoke_config, env)
@@ -122,7 +126,7 @@ def test_td3_runs_and_expert_snapshots(smoke_study, smoke_config):
             # Every level's expert is the same run, stopped at its level: the expert seed's baseline curve
             # (when the env runs it) agrees with it up to there.
             if expert_seed in grid.baseline_seeds(smoke_config, env):
-                baseline = pd.read_parquet(smoke_study / grid.TD3_CURVE.format(env=env, seed=expert_seed))
+                baseline = pd.read_parquet(smoke_study / grid.RunKey.baseline(env, expert_seed).curve)
                 columns, common = ["step", "return_mean", "critic_loss"], min(len(baseline), len(curve))
                 pd.testing.assert_frame_equal(baseline[columns].iloc[:common].reset_index(drop=True),
                                               curve[columns].iloc[:common].reset_index(drop=True))
@@ -242,9 +246,7 @@ def test_curves_table_covers_the_grid(smoke_study, smoke_config):
     assert _dtypes(curves) == CURVE_DTYPES
     n_evals = len(_expected_steps(smoke_config))
     runs = grid.warmstart_runs(smoke_config)
-    td3_runs = [(env, s) for env in smoke_config["envs"] if "td3" in env_methods(smoke_config, env)
-                for s in smoke_config["seeds"]]
-    assert len(curves) == (len(runs) + len(td3_runs)) * n_evals
+    assert len(curves) == (len(runs) + len(grid.baseline_runs(smoke_config))) * n_evals
     keys = ["env", "expert_level", "source", "method", "alpha", "seed", "step"]
     assert not curves[keys].astype(str).duplicated().any()
     assert curves["step"].max() == smoke_config["phases"]["total_steps"]
@@ -255,8 +257,7 @@ def test_summary_table(smoke_study, smoke_config):
     curves = pd.read_parquet(smoke_study / grid.CURVES)
     assert _dtypes(summary) == SUMMARY_DTYPES
     expected = {(k.env, k.level, k.source, k.method, k.alpha) for k in grid.warmstart_runs(smoke_config)}
-    expected |= {(env, grid.NO_LEVEL, "none", "td3", grid.NO_ALPHA) for env in smoke_config["envs"]
-                 if "td3" in env_methods(smoke_config, env)}
+    expected |= {(k.env, grid.NO_LEVEL, "none", k.method, grid.NO_ALPHA) for k in grid.baseline_runs(smoke_config)}
     found = {(r.env, r.expert_level, r.source, r.method, grid.NO_ALPHA if math.isnan(r.alpha) else f"{r.alpha:g}")
              for r in summary.itertuples()}
     assert found == expected
@@ -331,10 +332,11 @@ def test_run_metrics_cover_every_run(smoke_study, smoke_config):
     assert runs["diverged_at"].isna().all()  # no smoke run diverges: every run has its outcome values
     assert (runs["recovered"] == runs["recovery_steps"].notna()).all()
     assert (runs["recovery_steps"].dropna() >= 0).all() and (runs["long_term_risk"] >= 0).all()
-    warm = runs[runs["method"] != "td3"]
+    scratch = runs["method"].isin(grid.scratch_methods())
     pre_policy = smoke_config["phases"]["collection_steps"] + smoke_config["phases"]["critic_only_steps"]
-    assert (warm["policy_start"] == pre_policy).all()
-    assert (runs.loc[runs["method"] == "td3", "policy_start"] == smoke_config["td3"]["random_steps"]).all()
+    assert (runs.loc[~scratch, "policy_start"] == pre_policy).all()
+    for method in grid.scratch_methods():  # td3 and ddpg: td3.random_steps; sac: sac.scratch_random_steps
+        assert (runs.loc[runs["method"] == method, "policy_start"] == grid.policy_start(smoke_config, method)).all()
 
 
 def test_comparisons_pair_every_method_with_ws_td3(smoke_study, smoke_config):

@@ -21,8 +21,8 @@ STAGES = {
     "check-config": ("validate the config and print the size of its grid", (), "wsrl.__main__:check_config"),
     "train-expert": ("the expert of one level: TD3 from scratch until its evaluation return reaches it",
                      ("env", "level"), "wsrl.stages.train_expert:expert"),
-    "td3-baseline": ("TD3 from scratch to the warm-start runs' length (the baseline)", ("env", "seed"),
-                     "wsrl.stages.train_expert:baseline"),
+    "scratch-baseline": ("a base from scratch (td3, ddpg, sac) to the warm-start runs' length (the baselines)",
+                         ("method", "env", "seed"), "wsrl.stages.train_expert:baseline"),
     "rollout": ("demonstrations from an expert", ("env", "level"), "wsrl.stages.rollout:run"),
     "bc": ("behaviour cloning on the demonstrations", ("env", "level"), "wsrl.stages.bc:run"),
     "bc-source": ("behaviour cloning on a dataset source (config.behaviour)", ("env", "source"),
@@ -52,9 +52,9 @@ def check_config(config: dict) -> None:
     from wsrl import grid
 
     runs = grid.warmstart_runs(config)
-    baselines = sum(len(grid.baseline_seeds(config, env)) for env in config["envs"])
+    baselines = len(grid.baseline_runs(config))
     print(f"config OK: {len(runs)} warm-start runs, {len(grid.expert_levels(config))} experts, {baselines} "
-          f"TD3-from-scratch baseline runs")
+          f"from-scratch baseline runs")
     from wsrl.resources import study_core_hours
 
     hours = study_core_hours(config)
@@ -77,13 +77,15 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
         raise ConfigError(f"--env {env}: not in config.envs ({', '.join(config['envs'])})")
     runs = [key for key in grid.warmstart_runs(config) if key.env == env]
     method = getattr(args, "method", None)
-    seeds = {"td3-baseline": grid.baseline_seeds(config, env), "diagnose": config["diagnostics"]["seeds"],
+    seeds = {"scratch-baseline": grid.baseline_seeds(config, env, method) if method in config["methods"] else [],
+             "diagnose": config["diagnostics"]["seeds"],
              "pretrain": sorted({key.seed for key in runs if key.pretrain == getattr(args, "pretrain", None)}),
              "warmstart": grid.method_seeds(config, method) if method in config["methods"] else []}
     env_levels = list(dict.fromkeys(level for source in grid.env_sources(config, env)
                                     for level in grid.source_levels(config, env, source)))
+    env_methods = grid.baseline_methods(config, env) if stage == "scratch-baseline" else grid.env_methods(config, env)
     checks = (("level", env_levels or grid.levels(config, env)), ("source", grid.env_sources(config, env)),
-              ("method", grid.env_methods(config, env)),
+              ("method", env_methods),
               ("alpha", grid.alpha_tags(config, method) if method in config["methods"] else []),
               ("pretrain", sorted({key.pretrain for key in runs if key.pretrain is not None})),
               ("seed", seeds.get(stage, config["seeds"])))
@@ -109,7 +111,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 # Stages whose runs save their state (wsrl.resume): SIGTERM makes them save and stop.
-RESUMABLE = ("train-expert", "td3-baseline", "pretrain", "warmstart")
+RESUMABLE = ("train-expert", "scratch-baseline", "pretrain", "warmstart")
 PREEMPTED_EXIT = 3  # the job stopped on SIGTERM with its state saved: a retry continues it
 
 

@@ -21,14 +21,26 @@ from wsrl.td3 import TD3, TD3Config
 class Base:
     name: str
     agent: type[TD3]
-    hyperparameters: Callable[[dict], Any]  # the agent's settings from a study config
+    # The agent's settings from a study config: hyperparameters(config, from_scratch) (SAC from scratch starts at
+    # CleanRL's temperature 1 and its own log σ; a warm start at the measured ones).
+    hyperparameters: Callable[[dict, bool], Any]
     sections: tuple[str, ...]  # the config sections they come from (a job's settings)
+    random_steps: Callable[[dict], int]  # uniform-random steps before a run from scratch starts learning
+
+
+def _td3_hyperparameters(config: dict, from_scratch: bool = False) -> TD3Config:
+    return TD3Config.from_config(config["td3"])
+
+
+def _td3_random_steps(config: dict) -> int:
+    return config["td3"]["random_steps"]
 
 
 BASES = {
-    "td3": Base("td3", TD3, lambda config: TD3Config.from_config(config["td3"]), ("td3",)),
-    "ddpg": Base("ddpg", DDPG, lambda config: TD3Config.from_config(config["td3"]), ("td3",)),
-    "sac": Base("sac", SAC, SACConfig.from_study, ("sac", "td3")),  # (td3: hidden sizes and buffer size)
+    "td3": Base("td3", TD3, _td3_hyperparameters, ("td3",), _td3_random_steps),
+    "ddpg": Base("ddpg", DDPG, _td3_hyperparameters, ("td3",), _td3_random_steps),  # Fujimoto's: TD3's 25K
+    # (td3: hidden sizes and buffer size; CleanRL's learning_starts 5K from scratch)
+    "sac": Base("sac", SAC, SACConfig.from_study, ("sac", "td3"), lambda config: config["sac"]["scratch_random_steps"]),
 }
 DEFAULT = "td3"
 

@@ -240,10 +240,10 @@ def off_the_front(method: str, complete_runs: int, diverged_runs: int, min_seeds
     definition = methods.get(method)
     if definition.needs_expert_critic:
         return "starts from the expert's critic"
-    if definition.base != bases.DEFAULT:  # the front compares constraints on the paper's base; claim h the bases
-        return f"base {definition.base}"
     if definition.from_scratch:
         return "from scratch"
+    if definition.base != bases.DEFAULT:  # the front compares constraints on the paper's base; claim h the bases
+        return f"base {definition.base}"
     if diverged_runs:
         return f"{diverged_runs} diverged"
     if complete_runs < min_seeds:

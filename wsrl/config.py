@@ -223,6 +223,8 @@ def _check_semantics(config: dict) -> None:
     runs_sac = any(methods.get(m).base == "sac" for m in config["methods"] if m in methods.registry())
     if runs_sac and phases["collection_steps"] < sac["batch_size"]:
         problems.append(f"config.phases.collection_steps must be at least config.sac.batch_size ({sac['batch_size']})")
+    if "sac" in config["methods"] and sac["scratch_random_steps"] < sac["batch_size"]:
+        problems.append(f"config.sac.scratch_random_steps must be at least config.sac.batch_size ({sac['batch_size']})")
     if not sac["log_std_min"] < sac["initial_log_std"] < sac["log_std_max"]:
         problems.append(f"config.sac.initial_log_std ({sac['initial_log_std']}) must lie strictly between "
                         f"log_std_min ({sac['log_std_min']}) and log_std_max ({sac['log_std_max']})")
@@ -258,7 +260,7 @@ def _check_semantics(config: dict) -> None:
                     )
                 if methods.get(name).from_scratch:
                     problems.append(
-                        f"{where}.methods: {name!r} (TD3 from scratch) runs on envs with a TD3 expert only"
+                        f"{where}.methods: {name!r} (from scratch) runs on envs with a TD3 expert only"
                     )
             if "expert" in env_sources(config, env):
                 problems.append(

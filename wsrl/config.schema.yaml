@@ -214,12 +214,12 @@ properties:
         $ref: "#/definitions/non_negative_int"
   sac:
     description: >
-      SAC hyperparameters (base of ws_sac and ccl_pqd_sac; CleanRL's sac_continuous_action.py settings); its
+      SAC hyperparameters (base of sac, ws_sac and ccl_pqd_sac; CleanRL's sac_continuous_action.py settings); its
       networks' hidden sizes and the buffer size are config.td3's (π_β's network is the Gaussian's mean)
     type: object
     additionalProperties: false
     required: [batch_size, actor_lr, critic_lr, temperature_lr, discount, tau, policy_frequency, log_std_min,
-               log_std_max, initial_log_std, initial_temperature]
+               log_std_max, initial_log_std, initial_temperature, scratch_initial_temperature, scratch_random_steps]
     properties:
       batch_size: {$ref: "#/definitions/positive_int"}
       actor_lr: {$ref: "#/definitions/positive_number"}
@@ -238,6 +238,12 @@ properties:
       initial_temperature:
         description: the temperature α at step 0 of a warm start (README "Methods" measures it)
         $ref: "#/definitions/positive_number"
+      scratch_initial_temperature:
+        description: the temperature α at step 0 of SAC from scratch (method sac; CleanRL's 1)
+        $ref: "#/definitions/positive_number"
+      scratch_random_steps:
+        description: uniform-random steps before SAC from scratch learns (method sac; CleanRL's learning_starts 5K)
+        $ref: "#/definitions/non_negative_int"
   demonstrations:
     type: object
     additionalProperties: false

@@ -26,8 +26,8 @@ def _files(directory: str, *names: str) -> tuple[str, ...]:
 
 EXPERT_DIR = "data/experts/{env}/{level}"  # one TD3-from-scratch run of the expert seed, stopped at its level
 EXPERT_SNAPSHOT, EXPERT_BUFFER, EXPERT_CURVE = _files(EXPERT_DIR, "expert.pt", "expert.buffer.pt", "curve.parquet")
-TD3_DIR = "data/td3/{env}/seed{seed}"  # the TD3-from-scratch baseline, to phases.total_steps
-TD3_CURVE = TD3_DIR + "/curve.parquet"
+SCRATCH_DIR = "data/{method}/{env}/seed{seed}"  # a from-scratch baseline (td3, ddpg, sac), to phases.total_steps
+SCRATCH_CURVE = SCRATCH_DIR + "/curve.parquet"
 DEMOS_DIR = "data/demos/{env}/{level}"
 DEMOS = DEMOS_DIR + "/demos.npz"
 MINARI_DATASET = "data/minari/wsrl/{env}/expert-{level}-v0"  # the same demonstrations (wsrl.minari_io)
@@ -215,19 +215,23 @@ def method_seeds(config: dict, method: str) -> list[int]:
 def policy_start(config: dict, method: str) -> int:
     """Env steps a run of `method` takes before its first policy update (its risk is counted from there)."""
     if methods.get(method).from_scratch:
-        return config["td3"]["random_steps"]
+        return bases.get(methods.get(method).base).random_steps(config)
     return config["phases"]["collection_steps"] + config["phases"]["critic_only_steps"]
 
 
-def baseline_method() -> str:
-    """The from-scratch baseline (TD3): its own runs (td3_baseline), to the warm-start runs' length."""
-    (name,) = [name for name, method in methods.registry().items() if method.from_scratch]
-    return name
+SCRATCH_TD3 = "td3"  # TD3 from scratch: the paper's baseline (Figs 3 and 11), its runs the experts' too
 
 
-def runs_baseline(config: dict, env: str) -> bool:
-    """True when the env runs the from-scratch baseline (the study runs it on the envs with a TD3 expert)."""
-    return baseline_method() in env_methods(config, env) and not is_scripted(config, env)
+def scratch_methods() -> list[str]:
+    """The from-scratch baselines, one per base (td3, ddpg, sac): their own runs (scratch_baseline)."""
+    return [name for name, method in methods.registry().items() if method.from_scratch]
+
+
+def baseline_methods(config: dict, env: str) -> list[str]:
+    """The from-scratch baselines `env` runs (configured for it; never on an env with a scripted expert)."""
+    if is_scripted(config, env):
+        return []
+    return [m for m in env_methods(config, env) if methods.get(m).from_scratch]
 
 
 def level_value(config: dict, env: str, tag: str) -> float:
@@ -242,9 +246,9 @@ def expert_levels(config: dict) -> list[tuple[str, str]]:
             if any(not methods.get(m).from_scratch for m in env_methods(config, env))]
 
 
-def baseline_seeds(config: dict, env: str) -> list[int]:
-    """Seeds of the TD3-from-scratch baseline on `env` (none when the env does not run it)."""
-    return method_seeds(config, baseline_method()) if runs_baseline(config, env) else []
+def baseline_seeds(config: dict, env: str, method: str = SCRATCH_TD3) -> list[int]:
+    """Seeds of the from-scratch baseline `method` on `env` (none when the env does not run it)."""
+    return method_seeds(config, method) if method in baseline_methods(config, env) else []
 
 
 # --- runs ------------------------------------------------------------------------------------------------
@@ -260,8 +264,8 @@ class RunKey:
     seed: int
 
     @classmethod
-    def baseline(cls, env: str, seed: int) -> RunKey:
-        return cls(env, NO_LEVEL, NO_SOURCE, baseline_method(), NO_ALPHA, seed)
+    def baseline(cls, env: str, seed: int, method: str = SCRATCH_TD3) -> RunKey:
+        return cls(env, NO_LEVEL, NO_SOURCE, method, NO_ALPHA, seed)
 
     @property
     def fields(self) -> dict:
@@ -281,11 +285,11 @@ class RunKey:
 
     @property
     def directory(self) -> str:
-        return TD3_DIR.format(env=self.env, seed=self.seed) if self.from_scratch else RUN_DIR.format(**self.fields)
+        return SCRATCH_DIR.format(**self.fields) if self.from_scratch else RUN_DIR.format(**self.fields)
 
     @property
     def curve(self) -> str:
-        return TD3_CURVE.format(env=self.env, seed=self.seed) if self.from_scratch else RUN_CURVE.format(**self.fields)
+        return SCRATCH_CURVE.format(**self.fields) if self.from_scratch else RUN_CURVE.format(**self.fields)
 
     def checkpoint(self, step: int) -> str:
         return RUN_CHECKPOINT.format(**self.fields, step=step)
@@ -322,9 +326,9 @@ def warmstart_runs(config: dict) -> list[RunKey]:
 
 
 def baseline_runs(config: dict) -> list[RunKey]:
-    """The TD3-from-scratch baseline's runs (td3_baseline, the configured seeds)."""
-    return [RunKey.baseline(env, seed) for env in config["envs"] if runs_baseline(config, env)
-            for seed in method_seeds(config, baseline_method())]
+    """The from-scratch baselines' runs (scratch_baseline, each method's configured seeds)."""
+    return [RunKey.baseline(env, seed, method) for env in config["envs"] for method in baseline_methods(config, env)
+            for seed in method_seeds(config, method)]
 
 
 def study_runs(config: dict, env: str | None = None) -> list[RunKey]:
@@ -426,7 +430,7 @@ def _runs(config: dict, *names: str) -> bool:
 FIGURES = {
     "fig1_warmstart_variants": lambda c: _runs(c, "ws_td3") and (_runs(c, "ws_td3_q") or _runs(c, "ws_td3_qbuf")),
     "fig2_expert_levels": lambda c: _runs(c, "ws_td3") and max(len(levels(c, env)) for env in c["envs"]) > 1,
-    "fig3_ws_vs_scratch": lambda c: _runs(c, "ws_td3", baseline_method()),
+    "fig3_ws_vs_scratch": lambda c: _runs(c, "ws_td3", SCRATCH_TD3),
     "fig8_grad_clip": lambda c: _runs(c, "grad_clip"),
     "fig10_bc_policy_penalty": lambda c: _runs(c, "bc_policy_penalty"),
     "fig11_ccl_pqd": lambda c: _runs(c, "ccl_pqd"),

@@ -162,14 +162,17 @@ class GaussianActor(Actor):
     The deterministic Actor with μ(s) its MLP's output, so a wsrl actor's state dict loads as the mean and the
     mean action center + scale * tanh(μ(s)) (Actor's `forward`, what evaluation acts with) is then that actor's
     action. log σ(s) is a linear head on the last hidden layer, squashed into [log_std_min, log_std_max] as
-    CleanRL's SAC does; `initial_log_std` starts it at one value everywhere (its weights zero). Its gradients are
+    CleanRL's SAC does; `initial_log_std` starts it at one value everywhere (its weights zero), None leaves it
+    as nn.Linear initialises it. Its gradients are
     autograd's (SAC does not use the taped backward of a deterministic actor)."""
 
     def __init__(self, obs_dim: int, act_dim: int, hidden: list[int], action_low, action_high,
-                 log_std_min: float, log_std_max: float, initial_log_std: float):
+                 log_std_min: float, log_std_max: float, initial_log_std: float | None):
         super().__init__(obs_dim, act_dim, hidden, action_low, action_high)
         self.log_std = nn.Linear(hidden[-1], act_dim)
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
+        if initial_log_std is None:  # from scratch: the head as nn.Linear initialises it (CleanRL's)
+            return
         nn.init.zeros_(self.log_std.weight)
         squashed = 2 * (initial_log_std - log_std_min) / (log_std_max - log_std_min) - 1  # tanh of the bias
         nn.init.constant_(self.log_std.bias, math.atanh(squashed))

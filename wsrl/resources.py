@@ -36,7 +36,8 @@ POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_
                          "bc_q_penalty": 7.97, "perturbation": 8.00, "ccl_pqd": 8.44, "ppo_ws": 0.83,
                          # the other bases: TD3's update share scaled by their update rate relative to ws_td3's in
                          # one benchmark process (benchmarks/td3_update.py: 1.047, 0.521, 0.373), not end to end
-                         "ws_ddpg": 6.36, "ws_sac": 12.38, "ccl_pqd_sac": 17.13}
+                         "ws_ddpg": 6.36, "ws_sac": 12.38, "ccl_pqd_sac": 17.13,
+                         "ddpg": 6.36, "sac": 12.38}  # (from scratch: its warm start's update)
 CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 policy step (pretraining: 133-170 s)
 ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes
 PROCESS_MB = 600  # python, torch, MuJoCo, gymnasium: the peak RSS of a smoke job is 340-440 MB
@@ -96,11 +97,12 @@ def job_seconds(config: dict, rule: str, wildcards: dict) -> float:
     """Estimated seconds of one job of `rule` on the measuring machine."""
     env = wildcards.get("env")
     phases = config["phases"]
-    if rule in ("train_expert", "td3_baseline"):  # an expert may need its whole budget to reach its level
+    if rule in ("train_expert", "scratch_baseline"):  # an expert may need its whole budget to reach its level
+        method = wildcards.get("method", grid.SCRATCH_TD3)
         steps = config["envs"][env]["expert"]["max_steps"] if rule == "train_expert" else phases["total_steps"]
-        random = config["td3"]["random_steps"]
+        random = grid.policy_start(config, method)
         runs = len(grid.expert_seeds(config, env)) if rule == "train_expert" else 1  # every candidate, at worst
-        return runs * run_seconds(config, env, "td3", random, 0, max(steps - random, 0), random_collection=True)
+        return runs * run_seconds(config, env, method, random, 0, max(steps - random, 0), random_collection=True)
     if rule == "pretrain":
         method, _, _, base = grid.resolve_pretrain(wildcards["pretrain"])
         method = method or ("td3" if base == bases.DEFAULT else f"ws_{base}")  # the plain base's warm start
@@ -139,7 +141,7 @@ def buffer_mb(config: dict, env: str) -> float:
 def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
     """Peak memory of one job: the process, the buffer (twice while it is saved or loaded), the envs."""
     env = wildcards.get("env")
-    if rule in ("train_expert", "td3_baseline", "pretrain", "warmstart", "diagnose") and env is not None:
+    if rule in ("train_expert", "scratch_baseline", "pretrain", "warmstart", "diagnose") and env is not None:
         held = 2 * buffer_mb(config, env) + config["evaluation"]["episodes"] * ENV_MB
         if rule == "pretrain" and "buffer" in wildcards.get("pretrain", ""):
             held += buffer_mb(config, env)  # the expert's buffer, loaded
@@ -152,7 +154,7 @@ def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
 
 
 # the jobs that run on config.device
-GPU_RULES = ("train_expert", "td3_baseline", "pretrain", "warmstart", "rollout", "bc")
+GPU_RULES = ("train_expert", "scratch_baseline", "pretrain", "warmstart", "rollout", "bc")
 
 
 def resource_names(config: dict, rule: str) -> tuple[str, ...]:
@@ -172,8 +174,8 @@ def study_core_hours(config: dict) -> dict[str, float]:
     budget, an upper bound), for planning: printed by `python -m wsrl check-config`."""
     hours = {"train_expert": sum(job_seconds(config, "train_expert", {"env": env, "level": level})
                                  for env, level in grid.expert_levels(config)),
-             "td3_baseline": sum(job_seconds(config, "td3_baseline", {"env": k.env})
-                                 for k in grid.baseline_runs(config))}
+             "scratch_baseline": sum(job_seconds(config, "scratch_baseline", {"env": k.env, "method": k.method})
+                                     for k in grid.baseline_runs(config))}
     runs = grid.warmstart_runs(config)
     pretrainings = {k.pretrain_checkpoint: k for k in runs if k.pretrain_checkpoint is not None}
     hours["pretrain"] = sum(job_seconds(config, "pretrain", {"env": k.env, "pretrain": k.pretrain})

@@ -16,8 +16,9 @@ evaluation, fork and resume are TD3's):
     the same batch; the critics' target follows them after every update; the actor has no target network
     (TD3's actor_target is kept, unused, so a checkpoint has TD3's layout).
 A warm start begins at σ = exp(initial_log_std) everywhere and α = initial_temperature (README "Methods":
-how both were measured). A method on SAC changes `actor_gradient_terms`. The critics' backward pass is
-TD3's (by hand); the actor's and the temperature's are autograd's.
+how both were measured); SAC from scratch (method `sac`) at CleanRL's α = 1, its log σ head as initialised,
+after `scratch_random_steps` uniform-random steps. A method on SAC changes `actor_gradient_terms`. The critics'
+backward pass is TD3's (by hand); the actor's and the temperature's are autograd's.
 """
 
 from __future__ import annotations
@@ -34,6 +35,9 @@ from wsrl.nets import GaussianActor
 from wsrl.td3 import TD3, adam_step, soft_update
 
 
+SCRATCH_KEYS = ("scratch_initial_temperature", "scratch_random_steps")  # config.sac keys of SAC from scratch only
+
+
 @dataclass(frozen=True)
 class SACConfig:
     hidden_sizes: tuple[int, ...]
@@ -46,12 +50,16 @@ class SACConfig:
     policy_frequency: int
     log_std_min: float
     log_std_max: float
-    initial_log_std: float
+    initial_log_std: float | None  # None: the log σ head's default initialisation (SAC from scratch)
     initial_temperature: float
 
     @classmethod
-    def from_study(cls, config: dict) -> SACConfig:
-        sac = config["sac"]
+    def from_study(cls, config: dict, from_scratch: bool = False) -> SACConfig:
+        """A warm start's settings, or (from_scratch) CleanRL's SAC: temperature `scratch_initial_temperature` (1)
+        and an untouched log σ head."""
+        sac = {k: v for k, v in config["sac"].items() if k not in SCRATCH_KEYS}
+        if from_scratch:
+            sac.update(initial_log_std=None, initial_temperature=config["sac"]["scratch_initial_temperature"])
         return cls(hidden_sizes=tuple(config["td3"]["hidden_sizes"]), **sac)
 
     @property

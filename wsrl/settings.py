@@ -14,7 +14,8 @@ import functools
 import json
 from pathlib import Path
 
-from wsrl import bases, grid
+from wsrl import bases, grid, methods
+from wsrl.sac import SCRATCH_KEYS as SAC_SCRATCH_KEYS
 
 
 def _canonical(settings):
@@ -38,16 +39,20 @@ def _off_policy(config: dict) -> dict:
     return {k: v for k, v in config["td3"].items() if k != "random_steps"}
 
 
-def _base(config: dict, base: str) -> dict:
-    """A warm-start run's base algorithm and the settings it reads (TD3's as they always were: no rerun of built
-    studies; DDPG has no smoothing and no delay; SAC reads config.td3's network and buffer sizes only)."""
-    if base == bases.DEFAULT:
+def _base(config: dict, base: str, from_scratch: bool = False) -> dict:
+    """A run's base algorithm and the settings it reads (a warm start on TD3: TD3's as they always were, no rerun
+    of built studies; DDPG has no smoothing and no delay; SAC reads config.td3's network and buffer sizes only,
+    and its scratch_* keys from scratch only; TD3 and DDPG from scratch read td3.random_steps too)."""
+    if base == bases.DEFAULT and not from_scratch:
         return {"td3": _off_policy(config)}
     unused = {"ddpg": ("policy_noise", "noise_clip", "policy_delay")}.get(base, ())
-    td3 = {k: v for k, v in _off_policy(config).items() if k not in unused}
+    td3 = {k: v for k, v in config["td3"].items() if k not in unused and (from_scratch or k != "random_steps")}
+    sections = {s: dict(config[s]) for s in bases.get(base).sections if s != "td3"}
     if base == "sac":
         td3 = {k: td3[k] for k in ("hidden_sizes", "buffer_size")}
-    return {"base": base, "td3": td3, **{s: config[s] for s in bases.get(base).sections if s != "td3"}}
+        if not from_scratch:
+            sections["sac"] = {k: v for k, v in sections["sac"].items() if k not in SAC_SCRATCH_KEYS}
+    return {"base": base, "td3": td3, **sections}
 
 
 @_canonical
@@ -75,10 +80,15 @@ def expert_candidate(config: dict, env: str, level: str, seed: int) -> dict:
 
 
 @_canonical
-def td3_baseline(config: dict, env: str) -> dict:
-    """TD3 from scratch to the warm-start runs' length (the seed is the job's own)."""
-    return {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
-            "total_steps": config["phases"]["total_steps"]}
+def scratch_baseline(config: dict, env: str, method: str) -> dict:
+    """A base from scratch to the warm-start runs' length (the seed is the job's own). TD3's settings are those
+    it always had (no rerun of built studies)."""
+    base = methods.get(method).base
+    common = {**_runtime(config, env), "evaluation": config["evaluation"],
+              "total_steps": config["phases"]["total_steps"]}
+    if base == bases.DEFAULT:
+        return {**common, "td3": config["td3"]}
+    return {**common, **_base(config, base, from_scratch=True)}
 
 
 @_canonical
@@ -147,8 +157,9 @@ def _intervals(config: dict) -> dict:
 
 @_canonical
 def aggregate(config: dict) -> dict:
+    scratch = [m for m in config["methods"] if methods.get(m).from_scratch]
     return {"phases": config["phases"], "evaluation_every": config["evaluation"]["every_steps"],
-            "random_steps": config["td3"]["random_steps"], "statistics": _intervals(config),
+            "policy_starts": {m: grid.policy_start(config, m) for m in scratch}, "statistics": _intervals(config),
             "metrics": config["metrics"]}
 
 

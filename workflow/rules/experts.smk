@@ -21,22 +21,26 @@ rule train_expert:
         "python -m wsrl train-expert --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
 
 
-rule td3_baseline:
-    """TD3 from scratch on one env and seed, to the warm-start runs' length: the baseline of Figs 3 and 11."""
+rule scratch_baseline:
+    """A base from scratch (td3, ddpg, sac) on one env and seed, to the warm-start runs' length: TD3's is the
+    baseline of Figs 3 and 11, each base's the reference line of Fig 12."""
     output:
-        curve=grid.TD3_CURVE,
-        config=grid.recorded_config(grid.TD3_DIR),
+        curve=grid.SCRATCH_CURVE,
+        config=grid.recorded_config(grid.SCRATCH_DIR),
+    wildcard_constraints:
+        method="|".join(grid.scratch_methods()),
     params:
-        settings=lambda w: settings.td3_baseline(STUDY, w.env),
+        settings=lambda w: settings.scratch_baseline(STUDY, w.env, w.method),
     threads: TRAIN_THREADS
     log:
-        log_file("td3_baseline/{env}/seed{seed}"),
+        log_file("scratch_baseline/{method}/{env}/seed{seed}"),
     benchmark:
-        benchmark_file("td3_baseline/{env}/seed{seed}")
+        benchmark_file("scratch_baseline/{method}/{env}/seed{seed}")
     resources:
-        **job_resources("td3_baseline"),
+        **job_resources("scratch_baseline"),
     shell:
-        "python -m wsrl td3-baseline --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
+        "python -m wsrl scratch-baseline --method {wildcards.method} --env {wildcards.env} --seed {wildcards.seed} "
+        "> {log} 2>&1"
 
 
 rule rollout:

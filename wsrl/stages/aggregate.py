@@ -1,6 +1,6 @@
 """Stage `aggregate`: every run's curve -> results/{curves,summary,run_metrics,comparisons}.parquet.
 
-The TD3-from-scratch baseline comes from its own runs (td3-baseline) of the configured
+The from-scratch baselines come from their own runs (scratch-baseline) of the configured
 seeds. Each curve is checked before it is used: its recorded settings against this config's
 settings of its run, its identity columns against its path, its length against the protocol's
 (wsrl.metrics defines the values).
@@ -53,7 +53,8 @@ def check_settings(key: grid.RunKey, config: dict) -> None:
     settings replaces a curve without Snakemake knowing): its recorded settings are compared, key by key."""
     path = grid.recorded_config(key.directory)
     recorded = recorded_settings(path, "run config")
-    expected = settings.td3_baseline(config, key.env) if key.from_scratch else settings.warmstart(config, key)
+    expected = (settings.scratch_baseline(config, key.env, key.method) if key.from_scratch
+                else settings.warmstart(config, key))
     differ = differences(json.loads(json.dumps(recorded, sort_keys=True)), expected)
     if differ:
         raise CheckpointError(f"run curve {key.curve} was made with other settings than this config's "

@@ -63,7 +63,7 @@ def build_agent(method: str | None, alpha: float | None, spec: EnvSpec, config: 
                 device: torch.device, seed: int, base: str = bases.DEFAULT) -> TD3:
     """The agent of `method` (None: the plain `base`) with its base's hyperparameters, its α and options."""
     base_def = bases.get(methods.get(method).base if method is not None else base)
-    hp = base_def.hyperparameters(config)
+    hp = base_def.hyperparameters(config, method is not None and methods.get(method).from_scratch)
     if method is None:
         return base_def.agent(spec, hp, device, seed)
     return methods.get(method).agent(spec, hp, device, seed, alpha=alpha, options=grid.method_options(config, method))

@@ -27,7 +27,8 @@ from wsrl.metrics import pareto_front
 from wsrl.stages.common import record_config
 from wsrl.statistics import STUDENT_T, mean_interval
 
-BASELINE = grid.baseline_method()
+SCRATCH = grid.scratch_methods()  # the from-scratch baselines (td3, ddpg, sac): lines, not warm-start points
+SCRATCH_STYLES = {"td3": ":", "ddpg": "--", "sac": "-."}  # Fig 12's line of each (another base's: solid)
 
 
 def _curves(methods: list[str], hue: str = "label", **kwargs):
@@ -42,10 +43,10 @@ FIGURES = {
                                 _curves(["ws_td3", "ws_td3_q", "ws_td3_qbuf"])),
     "fig2_expert_levels": ("WS-TD3 from experts of different levels (Fig 2)",
                            _curves(["ws_td3"], hue="expert_level", by_level=True)),
-    "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)", _curves(["ws_td3", BASELINE])),
+    "fig3_ws_vs_scratch": ("WS-TD3 against TD3 from scratch (Fig 3)", _curves(["ws_td3", grid.SCRATCH_TD3])),
     "fig8_grad_clip": ("Gradient clipping thresholds against WS-TD3 (Fig 8)", _curves(["grad_clip", "ws_td3"])),
     "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)", _curves(["bc_policy_penalty", "ws_td3"])),
-    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", _curves(["ccl_pqd", "ws_td3", BASELINE])),
+    "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", _curves(["ccl_pqd", "ws_td3", grid.SCRATCH_TD3])),
     "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)",
                      lambda curves, summary, title, path, stats: pareto(summary, path, stats["min_seeds"])),
 }
@@ -87,7 +88,8 @@ def band(stats: dict):
 def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path, stats: dict,
                     by_level: bool = False) -> None:
     data = _with_labels(common_steps(curves[curves["method"].isin(methods)]))
-    runs, td3 = data[data["method"] != BASELINE], data[data["method"] == BASELINE]
+    scratch = data["method"].isin(SCRATCH)
+    runs, td3 = data[~scratch], data[scratch]
     if by_level:  # one panel per env x source, expert level as hue
         data = runs.assign(panel=runs["env"] + " | " + runs["source"])
     else:
@@ -107,11 +109,13 @@ def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: s
 
 def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
     """Fig 12, with claim d's front (wsrl.claims.off_the_front): the methods that start from π_β alone.
-    The expert-critic conditions (ws_td3_q, ws_td3_qbuf) are not drawn; TD3 from scratch, which has no
-    behavioural start to drop from, is a line at its max performance; a group with a diverged run is
-    crossed out and one with fewer than `min_seeds` runs drawn hollow, both off the front."""
+    The expert-critic conditions (ws_td3_q, ws_td3_qbuf) are not drawn; each base from scratch (td3,
+    ddpg, sac), which has no behavioural start to drop from, is a line at its max performance; a group
+    with a diverged run is crossed out and one with fewer than `min_seeds` runs drawn hollow, both off
+    the front."""
     summary = summary[[not methods.get(m).needs_expert_critic for m in summary["method"]]]
-    runs, scratch = summary[summary["method"] != BASELINE], summary[summary["method"] == BASELINE]
+    is_scratch = summary["method"].isin(SCRATCH)
+    runs, scratch = summary[~is_scratch], summary[is_scratch]
     runs = runs.assign(panel=runs["env"] + " | expert " + runs["expert_level"] + " | " + runs["source"])
     panels = sorted(runs["panel"].unique())
     cols = min(3, len(panels))
@@ -133,8 +137,8 @@ def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
         # The boundary of the region the front dominates: flat up to each point, then down.
         ax.step(front["max_drop"], front["max_performance"], where="pre", color="0.6", lw=1.2, zorder=1)
         env = points["env"].iloc[0]
-        for value in scratch.loc[scratch["env"] == env, "max_performance"]:
-            ax.axhline(value, color="black", ls=":", lw=1, zorder=0)
+        for method, value in scratch.loc[scratch["env"] == env, ["method", "max_performance"]].itertuples(index=False):
+            ax.axhline(value, color="black", ls=SCRATCH_STYLES.get(method, "-"), lw=1, zorder=0)
         for method, group in points.groupby("method"):
             xerr = [group["max_drop"] - group["max_drop_ci_low"], group["max_drop_ci_high"] - group["max_drop"]]
             yerr = [group["max_performance"] - group["max_performance_ci_low"],
@@ -166,8 +170,9 @@ def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
     if ((runs["n_seeds"] - runs["n_diverged"]) < min_seeds).any():
         handles.append(matplotlib.lines.Line2D([], [], marker="o", ls="", markerfacecolor="white",
                                                markeredgecolor="black", label=f"< {min_seeds} seeds (off the front)"))
-    if not scratch.empty:
-        handles.append(matplotlib.lines.Line2D([], [], color="black", ls=":", lw=1, label="td3 from scratch: max m"))
+    for method in sorted(scratch["method"].unique(), key=SCRATCH.index):
+        handles.append(matplotlib.lines.Line2D([], [], color="black", ls=SCRATCH_STYLES.get(method, "-"), lw=1,
+                                               label=f"{method} from scratch: max m"))
     handles += [matplotlib.lines.Line2D([], [], marker=markers[m], ls="", color=c, markeredgecolor="black",
                                         markeredgewidth=0.4, label=m) for m, c in palette.items()]
     labels = [h.get_label() for h in handles]

@@ -1,4 +1,4 @@
-"""Stages `train-expert` and `td3-baseline`: TD3 from scratch.
+"""Stages `train-expert` and `scratch-baseline`: a base algorithm from scratch.
 
 `train-expert --env E --level L` runs TD3 from scratch with the env's expert seed until the
 first evaluation at or above L, and saves there the expert: actor, critic (with targets and
@@ -11,8 +11,9 @@ config; the seed used and how each candidate before it ended are in the expert's
 No candidate reaching it fails the stage, naming each one's best return and step. `max_steps`
 and the plateau rule are budgets, not settings: raising them continues a candidate's saved state.
 
-`td3-baseline --env E --seed S` runs TD3 from scratch to the warm-start runs' length: the
-"TD3 from scratch" baseline of Figs 3 and 11 and Table I.
+`scratch-baseline --method M --env E --seed S` runs a from-scratch method (td3, ddpg, sac) to the
+warm-start runs' length: the "TD3 from scratch" baseline of Figs 3 and 11 and Table I, and each other
+base's reference line in Fig 12.
 """
 
 from __future__ import annotations
@@ -32,14 +33,15 @@ from wsrl.stages.common import (StageError, build_agent, handle_divergence, make
 from wsrl.tables import curve_frame
 
 
-def _from_scratch(config: dict, env_id: str, seed: int, budget: int, label: str) -> tuple[OffPolicyRun, object]:
+def _from_scratch(config: dict, env_id: str, seed: int, budget: int, label: str,
+                  method: str = grid.SCRATCH_TD3) -> tuple[OffPolicyRun, object]:
     if grid.is_scripted(config, env_id):
         raise StageError(f"{env_id} has a scripted expert (config.envs.{env_id}.expert.kind); nothing to train")
     device = setup_torch(config)
     env, spec = make_training_env(config, env_id)
-    agent = build_agent(None, None, spec, config, device, seed)
-    run = new_off_policy_run(config, env_id, seed, agent, env, Phases.from_scratch(config["td3"]["random_steps"],
-                                                                                   budget), label=label)
+    agent = build_agent(method, None, spec, config, device, seed)
+    random_steps = grid.policy_start(config, method)
+    run = new_off_policy_run(config, env_id, seed, agent, env, Phases.from_scratch(random_steps, budget), label=label)
     run.reset_env(START_STREAM)
     return run, spec
 
@@ -182,14 +184,14 @@ def expert(config: dict, env_id: str, level: str) -> None:
     run.evaluator.close()
 
 
-def baseline(config: dict, env_id: str, seed: int) -> None:
+def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
     total = config["phases"]["total_steps"]
-    label = f"td3 {env_id} seed {seed} (baseline)"
-    run, _ = _from_scratch(config, env_id, seed, total, label)
-    print(f"TD3 from scratch on {env_id}, seed {seed}: {total} steps", flush=True)
-    key = grid.RunKey.baseline(env_id, seed)
-    identity = {"stage": "td3-baseline", "env": env_id, "seed": seed}
-    job_settings = settings.td3_baseline(config, env_id)
+    label = f"{method} {env_id} seed {seed} (baseline)"
+    run, _ = _from_scratch(config, env_id, seed, total, label, method)
+    print(f"{method} from scratch on {env_id}, seed {seed}: {total} steps", flush=True)
+    key = grid.RunKey.baseline(env_id, seed, method)
+    identity = {"stage": "scratch-baseline", "method": method, "env": env_id, "seed": seed}
+    job_settings = settings.scratch_baseline(config, env_id, method)
     resume = Resume(key.directory, job_settings, config["resume"]["every_steps"], label, identity,
                     extendable=("total_steps",))
     saved = resume.start(run.buffer)
@@ -203,6 +205,6 @@ def baseline(config: dict, env_id: str, seed: int) -> None:
     except Diverged as diverged:
         diverged_at = handle_divergence(config, diverged)
     save_parquet(curve_frame(run.rows, key.identity, diverged_at), key.curve)
-    record_config(Path(key.directory), "td3-baseline", identity, config, settings=job_settings)
+    record_config(Path(key.directory), identity["stage"], identity, config, settings=job_settings)
     resume.clear()
     run.evaluator.close()
