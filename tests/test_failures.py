@@ -149,7 +149,11 @@ RUNS = {"pretrain", "warmstart"}
     (lambda c: c["methods"]["ccl_pqd"].update(noise_samples=60), {"warmstart"} | RESULTS),
     (lambda c: c["phases"].update(critic_only_steps=900), RUNS | RESULTS | DIAGNOSTICS),
     # the experts and pretrainings do not read the runs' length: only the runs and the baseline rerun
-    (lambda c: c["phases"].update(total_steps=2700), {"scratch_baseline", "warmstart", "diagnostic_fig7"} | RESULTS),
+    (lambda c: c["phases"].update(total_steps=2700),
+     {"td3_baseline", "scratch_baseline", "warmstart", "diagnostic_fig7"} | RESULTS),
+    # SAC from scratch reads only the scratch_* keys of config.sac, a warm start only the others
+    (lambda c: c["sac"].update(scratch_initial_temperature=0.5), {"scratch_baseline"} | RESULTS),
+    (lambda c: c["sac"].update(initial_temperature=0.003), RUNS | RESULTS),
     (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS),
     (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}),
     (lambda c: c["statistics"].update(resamples=400), RESULTS),
@@ -190,7 +194,7 @@ def test_adding_an_expert_level_plans_only_that_levels_jobs(smoke_study, smoke):
     assert planned["warmstart"] == len(new)
     assert planned["pretrain"] == len({k.pretrain_checkpoint for k in new} - {None})
     assert planned["diagnose"] == len(config["diagnostics"]["seeds"])
-    assert "scratch_baseline" not in planned
+    assert "td3_baseline" not in planned and "scratch_baseline" not in planned
 
 
 @pytest.mark.study
@@ -387,7 +391,8 @@ def test_an_unknown_method_in_a_scripted_envs_list_names_the_key(smoke):
     (["scratch-baseline", "--method", "sac", "--env", "HalfCheetah-v5", "--seed", "9"],
      "--seed 9: HalfCheetah-v5 is configured with 0, 1"),
     (["scratch-baseline", "--method", "ws_sac", "--env", "HalfCheetah-v5", "--seed", "0"],
-     "--method ws_sac: HalfCheetah-v5 is configured with ddpg, sac, td3"),
+     "--method ws_sac: HalfCheetah-v5 is configured with ddpg, sac, td3"),  # (the file lists methods sorted)
+    (["td3-baseline", "--env", "HalfCheetah-v5", "--seed", "9"], "--seed 9: HalfCheetah-v5 is configured with 0, 1"),
     (["train-expert", "--env", "HalfCheetah-v5", "--level", "7"], "--level 7: HalfCheetah-v5 is configured with 5, 30"),
 ])
 def test_bad_stage_arguments_get_a_message(smoke, tmp_path, args, message):

@@ -29,7 +29,8 @@ def test_every_method_has_a_measured_cost():
 
 def _benchmarks(workdir) -> dict[str, list[tuple[dict, float]]]:
     """rule -> [(wildcards, peak RSS in MB)] from the benchmark files under data/logs/."""
-    patterns = {"train_expert": "{env}/{level}", "scratch_baseline": "{method}/{env}/seed{seed}",
+    patterns = {"train_expert": "{env}/{level}", "td3_baseline": "{env}/seed{seed}",
+                "scratch_baseline": "{method}/{env}/seed{seed}",
                 "rollout": "{env}/{level}", "bc": "{env}/{level}",
                 "pretrain": "{env}/{level}/{source}/{pretrain}/seed{seed}",
                 "warmstart": "{env}/{level}/{source}/{method}/{alpha}/seed{seed}",
@@ -47,7 +48,7 @@ def _benchmarks(workdir) -> dict[str, list[tuple[dict, float]]]:
 @pytest.mark.study
 def test_memory_requests_cover_the_peak_rss_of_every_smoke_job(smoke_study, smoke_config):
     measured = _benchmarks(smoke_study)
-    assert {"train_expert", "scratch_baseline", "rollout", "bc", "pretrain", "warmstart", "diagnose",
+    assert {"train_expert", "td3_baseline", "scratch_baseline", "rollout", "bc", "pretrain", "warmstart", "diagnose",
             "aggregate"} <= set(measured)
     for rule, jobs in measured.items():
         for wildcards, peak in jobs:
@@ -61,8 +62,8 @@ def test_every_rule_declares_runtime_memory_and_cpus(smoke_study):
     result = snakemake(smoke_study, "-n", "--forceall", "--configfile", str(SMOKE_CONFIG))
     jobs = re.findall(r"^(?:local)?rule (\w+):\n(.*?)(?=\n\n|\n\[)", result.stdout, flags=re.M | re.S)
     rules = {rule for rule, _ in jobs} - {"all"}
-    assert {"train_expert", "scratch_baseline", "rollout", "bc", "pretrain", "warmstart", "diagnose", "aggregate",
-            "plot"} <= rules
+    assert {"train_expert", "td3_baseline", "scratch_baseline", "rollout", "bc", "pretrain", "warmstart", "diagnose",
+            "aggregate", "plot"} <= rules
     for rule, block in jobs:
         if rule != "all":
             (line,) = re.findall(r"resources: (.*)", block)
@@ -90,7 +91,8 @@ def test_a_studys_core_hours_add_up_its_jobs():
 
     paper = study_config.load([REPO / "config" / "paper.yaml"])
     hours = resources.study_core_hours(paper)
-    assert set(hours) == {"train_expert", "scratch_baseline", "pretrain", "warmstart"} and min(hours.values()) > 0
+    assert set(hours) == {"train_expert", "td3_baseline", "scratch_baseline", "pretrain", "warmstart"}
+    assert min(hours.values()) > 0
     runs = grid.warmstart_runs(paper)
     one = resources.job_seconds(paper, "warmstart", {"env": runs[0].env, "method": runs[0].method}) / 3600
     assert one < hours["warmstart"] <= len(runs) * max(

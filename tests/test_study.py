@@ -108,6 +108,9 @@ def test_scratch_runs_and_expert_snapshots(smoke_study, smoke_config):
         assert (curve.loc[curve["step"] > random_steps, "phase"] == "policy").all()
         assert (smoke_study / key.directory / "config.yaml").is_file()
     assert grid.policy_start(smoke_config, "sac") == smoke_config["sac"]["scratch_random_steps"]
+    assert grid.policy_start(smoke_config, "ddpg") == grid.policy_start(smoke_config, "td3") == smoke_config["td3"][
+        "random_steps"]
+    assert (smoke_study / grid.TD3_CURVE.format(env="HalfCheetah-v5", seed=0)).is_file()  # TD3's path as it was
     for env in smoke_config["envs"]:
         if not grid.has_td3_expert(smoke_config, env):
             continue

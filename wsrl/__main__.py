@@ -21,6 +21,8 @@ STAGES = {
     "check-config": ("validate the config and print the size of its grid", (), "wsrl.__main__:check_config"),
     "train-expert": ("the expert of one level: TD3 from scratch until its evaluation return reaches it",
                      ("env", "level"), "wsrl.stages.train_expert:expert"),
+    "td3-baseline": ("TD3 from scratch to the warm-start runs' length (the baseline)", ("env", "seed"),
+                     "wsrl.stages.train_expert:td3_baseline"),
     "scratch-baseline": ("a base from scratch (td3, ddpg, sac) to the warm-start runs' length (the baselines)",
                          ("method", "env", "seed"), "wsrl.stages.train_expert:baseline"),
     "rollout": ("demonstrations from an expert", ("env", "level"), "wsrl.stages.rollout:run"),
@@ -77,7 +79,8 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
         raise ConfigError(f"--env {env}: not in config.envs ({', '.join(config['envs'])})")
     runs = [key for key in grid.warmstart_runs(config) if key.env == env]
     method = getattr(args, "method", None)
-    seeds = {"scratch-baseline": grid.baseline_seeds(config, env, method) if method in config["methods"] else [],
+    seeds = {"td3-baseline": grid.baseline_seeds(config, env),
+             "scratch-baseline": grid.baseline_seeds(config, env, method) if method in config["methods"] else [],
              "diagnose": config["diagnostics"]["seeds"],
              "pretrain": sorted({key.seed for key in runs if key.pretrain == getattr(args, "pretrain", None)}),
              "warmstart": grid.method_seeds(config, method) if method in config["methods"] else []}
@@ -111,7 +114,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 # Stages whose runs save their state (wsrl.resume): SIGTERM makes them save and stop.
-RESUMABLE = ("train-expert", "scratch-baseline", "pretrain", "warmstart")
+RESUMABLE = ("train-expert", "td3-baseline", "scratch-baseline", "pretrain", "warmstart")
 PREEMPTED_EXIT = 3  # the job stopped on SIGTERM with its state saved: a retry continues it
 
 

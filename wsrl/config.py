@@ -220,7 +220,8 @@ def _check_semantics(config: dict) -> None:
     if td3["random_steps"] < td3["batch_size"]:
         problems.append(f"config.td3.random_steps must be at least config.td3.batch_size ({td3['batch_size']})")
     sac = config["sac"]
-    runs_sac = any(methods.get(m).base == "sac" for m in config["methods"] if m in methods.registry())
+    runs_sac = any(methods.get(m).base == "sac" and not methods.get(m).from_scratch  # (from scratch: no collection)
+                   for m in config["methods"] if m in methods.registry())
     if runs_sac and phases["collection_steps"] < sac["batch_size"]:
         problems.append(f"config.phases.collection_steps must be at least config.sac.batch_size ({sac['batch_size']})")
     if "sac" in config["methods"] and sac["scratch_random_steps"] < sac["batch_size"]:

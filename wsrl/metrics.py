@@ -274,7 +274,7 @@ def compare(runs: pd.DataFrame, reference: str, censored_recovery: float, interv
         base = runs[(runs[where] == pd.Series({k: row[k] for k in where})).all(axis=1)
                     & (runs["method"] == reference)]
         if base.empty:
-            continue  # TD3 from scratch has no warm start to be compared with
+            continue  # a base from scratch has no warm start to be compared with
         pairs = Pairs.of(group, base)
         counts = {"reference": reference, "n_pairs": pairs.n, "n_diverged": pairs.n_diverged,
                   "n_diverged_reference": pairs.n_diverged_reference}

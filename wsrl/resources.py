@@ -38,6 +38,7 @@ POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_
                          # one benchmark process (benchmarks/td3_update.py: 1.047, 0.521, 0.373), not end to end
                          "ws_ddpg": 6.36, "ws_sac": 12.38, "ccl_pqd_sac": 17.13,
                          "ddpg": 6.36, "sac": 12.38}  # (from scratch: its warm start's update)
+BASELINE_RULES = ("td3_baseline", "scratch_baseline")  # TD3 from scratch; the other bases from scratch
 CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 policy step (pretraining: 133-170 s)
 ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes
 PROCESS_MB = 600  # python, torch, MuJoCo, gymnasium: the peak RSS of a smoke job is 340-440 MB
@@ -97,7 +98,7 @@ def job_seconds(config: dict, rule: str, wildcards: dict) -> float:
     """Estimated seconds of one job of `rule` on the measuring machine."""
     env = wildcards.get("env")
     phases = config["phases"]
-    if rule in ("train_expert", "scratch_baseline"):  # an expert may need its whole budget to reach its level
+    if rule in ("train_expert", "td3_baseline", "scratch_baseline"):  # an expert may need its whole budget
         method = wildcards.get("method", grid.SCRATCH_TD3)
         steps = config["envs"][env]["expert"]["max_steps"] if rule == "train_expert" else phases["total_steps"]
         random = grid.policy_start(config, method)
@@ -141,7 +142,7 @@ def buffer_mb(config: dict, env: str) -> float:
 def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
     """Peak memory of one job: the process, the buffer (twice while it is saved or loaded), the envs."""
     env = wildcards.get("env")
-    if rule in ("train_expert", "scratch_baseline", "pretrain", "warmstart", "diagnose") and env is not None:
+    if rule in ("train_expert", *BASELINE_RULES, "pretrain", "warmstart", "diagnose") and env is not None:
         held = 2 * buffer_mb(config, env) + config["evaluation"]["episodes"] * ENV_MB
         if rule == "pretrain" and "buffer" in wildcards.get("pretrain", ""):
             held += buffer_mb(config, env)  # the expert's buffer, loaded
@@ -154,7 +155,7 @@ def mem_mb(config: dict, rule: str, wildcards: dict) -> int:
 
 
 # the jobs that run on config.device
-GPU_RULES = ("train_expert", "scratch_baseline", "pretrain", "warmstart", "rollout", "bc")
+GPU_RULES = ("train_expert", *BASELINE_RULES, "pretrain", "warmstart", "rollout", "bc")
 
 
 def resource_names(config: dict, rule: str) -> tuple[str, ...]:
@@ -174,8 +175,10 @@ def study_core_hours(config: dict) -> dict[str, float]:
     budget, an upper bound), for planning: printed by `python -m wsrl check-config`."""
     hours = {"train_expert": sum(job_seconds(config, "train_expert", {"env": env, "level": level})
                                  for env, level in grid.expert_levels(config)),
-             "scratch_baseline": sum(job_seconds(config, "scratch_baseline", {"env": k.env, "method": k.method})
-                                     for k in grid.baseline_runs(config))}
+             **dict.fromkeys(BASELINE_RULES, 0.0)}
+    for key in grid.baseline_runs(config):
+        rule = "td3_baseline" if key.method == grid.SCRATCH_TD3 else "scratch_baseline"
+        hours[rule] += job_seconds(config, rule, {"env": key.env, "method": key.method})
     runs = grid.warmstart_runs(config)
     pretrainings = {k.pretrain_checkpoint: k for k in runs if k.pretrain_checkpoint is not None}
     hours["pretrain"] = sum(job_seconds(config, "pretrain", {"env": k.env, "pretrain": k.pretrain})

@@ -36,6 +36,7 @@ from wsrl.td3 import TD3, adam_step, soft_update
 
 
 SCRATCH_KEYS = ("scratch_initial_temperature", "scratch_random_steps")  # config.sac keys of SAC from scratch only
+WARM_START_KEYS = ("initial_log_std", "initial_temperature")  # ... and of a warm start only
 
 
 @dataclass(frozen=True)

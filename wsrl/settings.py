@@ -16,6 +16,7 @@ from pathlib import Path
 
 from wsrl import bases, grid, methods
 from wsrl.sac import SCRATCH_KEYS as SAC_SCRATCH_KEYS
+from wsrl.sac import WARM_START_KEYS as SAC_WARM_START_KEYS
 
 
 def _canonical(settings):
@@ -50,8 +51,9 @@ def _base(config: dict, base: str, from_scratch: bool = False) -> dict:
     sections = {s: dict(config[s]) for s in bases.get(base).sections if s != "td3"}
     if base == "sac":
         td3 = {k: td3[k] for k in ("hidden_sizes", "buffer_size")}
-        if not from_scratch:
-            sections["sac"] = {k: v for k, v in sections["sac"].items() if k not in SAC_SCRATCH_KEYS}
+        # A warm start reads none of the scratch_* keys; a run from scratch reads them in place of the warm start's.
+        unread = SAC_WARM_START_KEYS if from_scratch else SAC_SCRATCH_KEYS
+        sections["sac"] = {k: v for k, v in sections["sac"].items() if k not in unread}
     return {"base": base, "td3": td3, **sections}
 
 
@@ -81,14 +83,19 @@ def expert_candidate(config: dict, env: str, level: str, seed: int) -> dict:
 
 @_canonical
 def scratch_baseline(config: dict, env: str, method: str) -> dict:
-    """A base from scratch to the warm-start runs' length (the seed is the job's own). TD3's settings are those
-    it always had (no rerun of built studies)."""
+    """A base from scratch to the warm-start runs' length (the seed is the job's own)."""
     base = methods.get(method).base
-    common = {**_runtime(config, env), "evaluation": config["evaluation"],
-              "total_steps": config["phases"]["total_steps"]}
     if base == bases.DEFAULT:
-        return {**common, "td3": config["td3"]}
-    return {**common, **_base(config, base, from_scratch=True)}
+        return td3_baseline(config, env)
+    return {**_runtime(config, env), "evaluation": config["evaluation"], "total_steps": config["phases"]["total_steps"],
+            **_base(config, base, from_scratch=True)}
+
+
+@_canonical
+def td3_baseline(config: dict, env: str) -> dict:
+    """TD3 from scratch to the warm-start runs' length: the settings it always had (no rerun of built studies)."""
+    return {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
+            "total_steps": config["phases"]["total_steps"]}
 
 
 @_canonical

@@ -6,7 +6,7 @@ import pandas as pd
 
 RUN_IDENTITY = {
     "env": "string",
-    "expert_level": "string",  # "4000", "scripted", or "none" (TD3 from scratch)
+    "expert_level": "string",  # "4000", "scripted", or "none" (a base from scratch: td3, ddpg, sac)
     "source": "string",  # "bc", "expert", or "none"
     "method": "string",
     "alpha": "float64",  # the configured α (NaN: the method has none)

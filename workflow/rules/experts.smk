@@ -21,14 +21,32 @@ rule train_expert:
         "python -m wsrl train-expert --env {wildcards.env} --level {wildcards.level} > {log} 2>&1"
 
 
+rule td3_baseline:
+    """TD3 from scratch on one env and seed, to the warm-start runs' length: the baseline of Figs 3 and 11."""
+    output:
+        curve=grid.TD3_CURVE,
+        config=grid.recorded_config(grid.TD3_DIR),
+    params:
+        settings=lambda w: settings.td3_baseline(STUDY, w.env),
+    threads: TRAIN_THREADS
+    log:
+        log_file("td3_baseline/{env}/seed{seed}"),
+    benchmark:
+        benchmark_file("td3_baseline/{env}/seed{seed}")
+    resources:
+        **job_resources("td3_baseline"),
+    shell:
+        "python -m wsrl td3-baseline --env {wildcards.env} --seed {wildcards.seed} > {log} 2>&1"
+
+
 rule scratch_baseline:
-    """A base from scratch (td3, ddpg, sac) on one env and seed, to the warm-start runs' length: TD3's is the
-    baseline of Figs 3 and 11, each base's the reference line of Fig 12."""
+    """Another base from scratch (ddpg, sac) on one env and seed, to the warm-start runs' length: its
+    reference line in Fig 12. (TD3's keeps its own rule above, so built studies do not rerun it.)"""
     output:
         curve=grid.SCRATCH_CURVE,
         config=grid.recorded_config(grid.SCRATCH_DIR),
     wildcard_constraints:
-        method="|".join(grid.scratch_methods()),
+        method="|".join(m for m in grid.scratch_methods() if m != grid.SCRATCH_TD3),
     params:
         settings=lambda w: settings.scratch_baseline(STUDY, w.env, w.method),
     threads: TRAIN_THREADS

@@ -38,7 +38,7 @@ class Method:
     # its collection policy, or its networks' initialisation): then its collection and
     # critic-only phases cannot be shared with ws_td3's.
     changes_pretraining: bool = False
-    # True for TD3 from scratch: its runs are the expert-training runs (no behavioural policy).
+    # True for a base from scratch (td3, ddpg, sac): no behavioural policy, its own baseline runs.
     from_scratch: bool = False
     # Runner for methods that are not off-policy TD3 variants (on-policy PPO); None = TD3 loop.
     runner: Callable[..., Any] | None = None

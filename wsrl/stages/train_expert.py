@@ -11,9 +11,9 @@ config; the seed used and how each candidate before it ended are in the expert's
 No candidate reaching it fails the stage, naming each one's best return and step. `max_steps`
 and the plateau rule are budgets, not settings: raising them continues a candidate's saved state.
 
-`scratch-baseline --method M --env E --seed S` runs a from-scratch method (td3, ddpg, sac) to the
-warm-start runs' length: the "TD3 from scratch" baseline of Figs 3 and 11 and Table I, and each other
-base's reference line in Fig 12.
+`td3-baseline --env E --seed S` runs TD3 from scratch to the warm-start runs' length: the "TD3
+from scratch" baseline of Figs 3 and 11 and Table I; `scratch-baseline --method M --env E --seed S`
+the same for any base's from-scratch method (td3, ddpg, sac): the other bases' reference lines in Fig 12.
 """
 
 from __future__ import annotations
@@ -190,7 +190,10 @@ def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
     run, _ = _from_scratch(config, env_id, seed, total, label, method)
     print(f"{method} from scratch on {env_id}, seed {seed}: {total} steps", flush=True)
     key = grid.RunKey.baseline(env_id, seed, method)
-    identity = {"stage": "scratch-baseline", "method": method, "env": env_id, "seed": seed}
+    # (TD3's stage and identity as they always were: its provenance and a saved resume state stay valid.)
+    stage = "td3-baseline" if method == grid.SCRATCH_TD3 else "scratch-baseline"
+    identity = {"stage": stage, "env": env_id, "seed": seed} if stage == "td3-baseline" else {
+        "stage": stage, "method": method, "env": env_id, "seed": seed}
     job_settings = settings.scratch_baseline(config, env_id, method)
     resume = Resume(key.directory, job_settings, config["resume"]["every_steps"], label, identity,
                     extendable=("total_steps",))
@@ -205,6 +208,10 @@ def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
     except Diverged as diverged:
         diverged_at = handle_divergence(config, diverged)
     save_parquet(curve_frame(run.rows, key.identity, diverged_at), key.curve)
-    record_config(Path(key.directory), identity["stage"], identity, config, settings=job_settings)
+    record_config(Path(key.directory), stage, identity, config, settings=job_settings)
     resume.clear()
     run.evaluator.close()
+
+
+def td3_baseline(config: dict, env_id: str, seed: int) -> None:
+    baseline(config, grid.SCRATCH_TD3, env_id, seed)
