@@ -164,6 +164,12 @@ methods:                     # `seeds:` overrides config.seeds for one method
     measure_every: 500
     noise_samples: 500
     start_percentile: 0.5
+  ibrl:                      # Hu et al. 2024: π_β proposes beside the actor, the critic picks (soft)
+    seeds: [0, 1, 2]
+    alphas: [0.1, 10]        # inverse temperature; the reference's 10 is near-greedy at HalfCheetah's Q scale
+  pex:                       # Zhang et al. 2023: frozen π_β beside a new policy, the critic's Boltzmann choice
+    seeds: [0, 1, 2]
+    alphas: [0.1, 10]        # inverse temperature (the reference's 10)
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
     seeds: [0, 1, 2, 3, 4]
     rollout_steps: 2048

@@ -150,6 +150,10 @@ methods:
     measure_every: 500
     noise_samples: 500
     start_percentile: 0.5
+  ibrl:                      # Hu et al. 2024: π_β proposes beside the actor, the critic picks (soft)
+    alphas: [0.1, 1, 10, 100]  # inverse temperature (the reference's 10)
+  pex:                       # Zhang et al. 2023: frozen π_β beside a new policy, the critic's Boltzmann choice
+    alphas: [0.1, 1, 10, 100]  # inverse temperature (the reference's 10)
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
     rollout_steps: 2048
     epochs: 10

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 
+import numpy as np
 import pytest
 import torch
 
@@ -271,3 +272,118 @@ def test_every_method_module_declares_what_it_changes():
     for name, method in methods.registry().items():
         assert method.summary and method.name == name
         assert (method.agent is None) == (method.runner is not None)
+
+
+# --- ibrl -----------------------------------------------------------------------------------------------
+class _SumCritic(torch.nn.Module):
+    """Stand-in target critics with known values: Q_1(s, a) = Σa, Q_2(s, a) = Σa + 1 (so min_i Q_i = Σa)."""
+
+    def forward(self, obs, action):
+        q = action.sum(-1)
+        return torch.stack([q, q + 1])
+
+
+def _ibrl(alpha: float):
+    agent = make("ibrl", alpha=alpha)
+    with torch.no_grad():  # move the actor off π_β so the two proposals differ
+        for p in agent.actor.parameters():
+            p.add_(0.3)
+    agent.actor_target.load_state_dict(agent.actor.state_dict())
+    agent.critic_target = _SumCritic()
+    return agent
+
+
+def test_ibrl_chooses_pi_beta_with_the_boltzmann_probability_of_the_target_critics():
+    agent = _ibrl(alpha=2.0)
+    obs = torch.zeros(2, OBS)
+    action = torch.tensor([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    behaviour = torch.tensor([[0.0, 0.0, 0.0], [0.2, 0.1, 0.0]])
+    # P(π_β) = sigmoid(α (Q(a_β) − Q(a_π))): row 0 sigmoid(2 · −0.5) = 0.269, row 1 sigmoid(2 · 0.3) = 0.646
+    p = torch.sigmoid(torch.tensor([-1.0, 0.6]))
+    for u, expected in [(p - 1e-3, behaviour), (p + 1e-3, action)]:
+        torch.testing.assert_close(agent.choose(obs, action, behaviour, u)[0], expected, rtol=0, atol=0)
+    greedy, q = agent.choose(obs, action, behaviour, None)  # evaluation: the higher Q
+    torch.testing.assert_close(greedy, torch.stack([action[0], behaviour[1]]), rtol=0, atol=0)
+    torch.testing.assert_close(q, torch.tensor([0.5, 0.3]))  # the chosen action's min_i Q_i
+
+
+def test_ibrl_target_bootstraps_from_the_chosen_proposal():
+    agent, b = _ibrl(alpha=1.0), batch(64)
+    state = agent.generator.get_state()
+    y = agent.td_target(b)
+    agent.generator.set_state(state)  # the same draws, by hand: uniform first, then TD3's smoothing noise
+    uniform = torch.rand(64, generator=agent.generator)
+    smoothed = TD3.target_action(agent, b.next_obs)
+    behaviour = agent.behaviour(b.next_obs)
+    p = torch.sigmoid(1.0 * (behaviour.sum(-1) - smoothed.sum(-1)))
+    chosen = torch.where((uniform < p).unsqueeze(-1), behaviour, smoothed)
+    torch.testing.assert_close(y, b.reward + 0.99 * b.not_done * chosen.sum(-1))
+    assert 0 < (uniform < p).sum() < 64  # both proposals were chosen somewhere
+
+
+def test_ibrl_explores_with_the_noisy_actor_or_pi_beta_and_evaluates_greedily():
+    agent = _ibrl(alpha=1.0)
+    obs = np.zeros(OBS, np.float32)
+    rng = np.random.default_rng(3)
+    picked = {tuple(agent.explore(obs, rng)) for _ in range(40)}
+    behaviour = agent.behaviour(torch.zeros(1, OBS))[0].numpy()
+    assert tuple(behaviour) in picked and len(picked) > 2  # π_β's action and noisy actor actions
+    first = agent.explore(obs, np.random.default_rng(3))  # the same stream by hand: TD3's noise draw, then the uniform
+    noisy = np.clip(agent.act(obs) + np.random.default_rng(3).normal(0.0, agent.noise_scale), -1, 1)
+    draws = np.random.default_rng(3)
+    draws.normal(0.0, agent.noise_scale)
+    take = draws.random() < 1 / (1 + np.exp(-(behaviour.sum() - noisy.sum())))
+    np.testing.assert_allclose(first, behaviour if take else noisy, rtol=0, atol=1e-6)
+    evaluated = agent.act_batch(np.zeros((1, OBS), np.float32))[0]
+    greedy = behaviour if behaviour.sum() > agent.act(obs).sum() else agent.act(obs)
+    np.testing.assert_allclose(evaluated, greedy, rtol=0, atol=0)
+
+
+def test_ibrl_at_step_0_is_pi_beta_everywhere():
+    agent = make("ibrl", alpha=10.0)
+    obs = torch.randn(32, OBS)
+    torch.testing.assert_close(torch.as_tensor(agent.act_batch(obs.numpy())), agent.behaviour(obs), rtol=0, atol=0)
+
+
+# --- pex --------------------------------------------------------------------------------------------------
+class _DoubleSumCritic(torch.nn.Module):
+    """Stand-in target critics: Q'_i(s, a) = 2 Σa (so a value from them differs from _SumCritic's)."""
+
+    def forward(self, obs, action):
+        q = 2 * action.sum(-1)
+        return torch.stack([q, q])
+
+
+def test_pex_keeps_a_new_policy_beside_the_frozen_pi_beta():
+    behaviour_state = _actor_state()
+    agent = methods.get("pex").agent(SPEC, td3_config(), "cpu", 0, alpha=10.0, options={})
+    fresh = copy.deepcopy(agent.actor.state_dict())
+    agent.load_actor(behaviour_state)
+    for key, value in agent.actor.state_dict().items():  # the new policy is not π_β (its weights; the action
+        assert torch.equal(value, fresh[key])             # range buffers are the env's in both)
+        assert key in ("center", "scale") or not torch.equal(value, behaviour_state[key])
+    for key, value in agent.behaviour.state_dict().items():
+        assert torch.equal(value, behaviour_state[key])
+    assert not any(p.requires_grad for p in agent.behaviour.parameters())
+
+
+def test_pex_chooses_by_the_online_critics_and_bootstraps_from_the_target_critics_at_the_choice():
+    agent = methods.get("pex").agent(SPEC, td3_config(), "cpu", 0, alpha=2.0, options={})
+    agent.load_actor(_actor_state())
+    agent.critic, agent.critic_target = _SumCritic(), _DoubleSumCritic()
+    obs = torch.zeros(2, OBS)
+    action = torch.tensor([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    behaviour = torch.tensor([[0.0, 0.0, 0.0], [0.2, 0.1, 0.0]])
+    p = torch.sigmoid(torch.tensor([-1.0, 0.6]))  # sigmoid(α (Q(a_β) − Q(a_π))), Q the online critics' (Σa)
+    for u, expected in [(p - 1e-3, behaviour), (p + 1e-3, action)]:
+        torch.testing.assert_close(agent.choose(obs, action, behaviour, u)[0], expected, rtol=0, atol=0)
+    b = batch(64)
+    state = agent.generator.get_state()
+    y = agent.td_target(b)
+    agent.generator.set_state(state)
+    uniform = torch.rand(64, generator=agent.generator)
+    proposed, behaviour_next = TD3.target_action(agent, b.next_obs), agent.behaviour(b.next_obs)
+    take = uniform < torch.sigmoid(2.0 * (behaviour_next.sum(-1) - proposed.sum(-1)))
+    chosen = torch.where(take.unsqueeze(-1), behaviour_next, proposed)
+    torch.testing.assert_close(y, b.reward + 0.99 * b.not_done * 2 * chosen.sum(-1))  # Q' = 2 Σa at the choice
+    assert 0 < take.sum() < 64

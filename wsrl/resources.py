@@ -37,7 +37,10 @@ POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_
                          # the other bases: TD3's update share scaled by their update rate relative to ws_td3's in
                          # one benchmark process (benchmarks/td3_update.py: 1.047, 0.521, 0.373), not end to end
                          "ws_ddpg": 6.36, "ws_sac": 12.38, "ccl_pqd_sac": 17.13,
-                         "ddpg": 6.36, "sac": 12.38}  # (from scratch: its warm start's update)
+                         "ddpg": 6.36, "sac": 12.38,  # (from scratch: its warm start's update)
+                         # the same way (update rate vs ws_td3's 0.909 and 0.763), plus the choice's critic
+                         # forward of two rows per env step (~0.1 s per 1K): not end to end
+                         "ibrl": 7.36, "pex": 8.67}
 BASELINE_RULES = ("td3_baseline", "scratch_baseline")  # TD3 from scratch; the other bases from scratch
 CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 policy step (pretraining: 133-170 s)
 ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes

@@ -1,0 +1,41 @@
+"""PEX (Zhang, Xu & Yu, ICLR 2023, "Policy Expansion for Bridging Offline-to-Online RL") on TD3.
+
+The policy set {π_β, π}: π_β frozen, π a **new** policy (freshly initialised, not π_β) that learns with TD3.
+Each step acts with one of the two proposals, drawn by a Boltzmann distribution over the **online** critics'
+values, as the reference's `select_action` (inv_temperature 10 there; wsrl/methods/proposals.py):
+
+    P(π_β's action) = sigmoid(α (Q(s, a_β) − Q(s, π(s) + ε))),  Q = min_i Q_i
+
+and the TD target bootstraps from the same composite choice at s' (its value the target critics'). The
+reference acts ε-greedily (ε = 0.1) over that distribution in evaluation; here evaluation takes the greedy
+choice, deterministic like every method's. There is no offline critic to load: the critics are fresh, as
+every warm start's. Changes relative to TD3: the two proposals when acting, evaluating and bootstrapping,
+and an actor that does not start from π_β. Its own pretraining (collection acts with the composite).
+"""
+
+import torch
+
+from wsrl.methods import ACTOR, Method
+from wsrl.methods.proposals import TwoProposals
+from wsrl.td3 import TD3
+
+
+class PEX(TwoProposals, TD3):
+    state_attributes = TD3.state_attributes + ("behaviour",)
+
+    def choosing_critic(self) -> torch.nn.Module:
+        return self.critic
+
+    def load_actor(self, actor_state):
+        self.behaviour.load_state_dict(actor_state)  # π_β joins the policy set; the new policy stays fresh
+
+
+METHOD = Method(
+    name="pex",
+    summary="PEX: a frozen π_β beside a new policy; the critic's Boltzmann choice acts and bootstraps",
+    agent=PEX,
+    loads=(ACTOR,),
+    alpha="inverse temperature of the choice between π_β and the new policy (reference: 10)",
+    alpha_domain={"minimum": 0},  # 0: a fair coin between the policies
+    changes_pretraining=True,
+)
