@@ -325,7 +325,14 @@ def test_ibrl_explores_with_the_noisy_actor_or_pi_beta_and_evaluates_greedily():
     agent = _ibrl(alpha=1.0)
     obs = np.zeros(OBS, np.float32)
     rng = np.random.default_rng(3)
+    generator = agent.generator.get_state()
     picked = {tuple(agent.explore(obs, rng)) for _ in range(40)}
+    assert torch.equal(agent.generator.get_state(), generator)  # acting draws from the run's rng only
+    replay = np.random.default_rng(3)
+    for _ in range(40):  # ... exactly TD3's noise and one uniform per step
+        replay.normal(0.0, agent.noise_scale)
+        replay.random()
+    assert rng.random() == replay.random()
     behaviour = agent.behaviour(torch.zeros(1, OBS))[0].numpy()
     assert tuple(behaviour) in picked and len(picked) > 2  # π_β's action and noisy actor actions
     first = agent.explore(obs, np.random.default_rng(3))  # the same stream by hand: TD3's noise draw, then the uniform
@@ -340,9 +347,14 @@ def test_ibrl_explores_with_the_noisy_actor_or_pi_beta_and_evaluates_greedily():
 
 
 def test_ibrl_at_step_0_is_pi_beta_everywhere():
-    agent = make("ibrl", alpha=10.0)
+    behaviour_state = _actor_state()  # another network than the agent's own initialisation
+    agent = methods.get("ibrl").agent(SPEC, td3_config(), "cpu", 0, alpha=10.0, options={})
+    agent.load_actor(behaviour_state)
+    for module in (agent.actor, agent.actor_target, agent.behaviour):
+        assert all(torch.equal(v, behaviour_state[k]) for k, v in module.state_dict().items())
     obs = torch.randn(32, OBS)
-    torch.testing.assert_close(torch.as_tensor(agent.act_batch(obs.numpy())), agent.behaviour(obs), rtol=0, atol=0)
+    reference = TD3(SPEC, td3_config(), seed=5).actor(obs)  # π_β itself
+    torch.testing.assert_close(torch.as_tensor(agent.act_batch(obs.numpy())), reference, rtol=0, atol=0)
 
 
 # --- pex --------------------------------------------------------------------------------------------------

@@ -9,7 +9,9 @@ critics choose, as the reference code's soft variant (`ibrl_soft`; wsrl/methods/
 α is the inverse temperature (the reference's soft_ibrl_beta, 10 there); α → ∞ is the greedy variant, α = 0
 a fair coin. Evaluation takes the greedy choice (the reference's greedy variant acts so in evaluation; its
 soft one samples there too: a deterministic evaluation keeps runs comparable). The actor's loss is TD3's and
-the actor starts from π_β, so at step 0 both proposals are π_β's action. Changes relative to TD3: the two
+the actor starts from π_β (a deviation: the reference's RL actor starts fresh, `load_pretrained_agent` empty;
+here every method warm-starts its actor, and PEX is the fresh-actor variant), so at step 0 both proposals
+are π_β's action. Changes relative to TD3: the two
 proposals when acting, evaluating and bootstrapping. The choice changes collection: its own pretraining.
 """
 

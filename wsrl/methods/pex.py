@@ -6,11 +6,14 @@ values, as the reference's `select_action` (inv_temperature 10 there; wsrl/metho
 
     P(π_β's action) = sigmoid(α (Q(s, a_β) − Q(s, π(s) + ε))),  Q = min_i Q_i
 
-and the TD target bootstraps from the same composite choice at s' (its value the target critics'). The
-reference acts ε-greedily (ε = 0.1) over that distribution in evaluation; here evaluation takes the greedy
-choice, deterministic like every method's. There is no offline critic to load: the critics are fresh, as
-every warm start's. Changes relative to TD3: the two proposals when acting, evaluating and bootstrapping,
-and an actor that does not start from π_β. Its own pretraining (collection acts with the composite).
+and the TD target bootstraps from the same composite choice at s' (its value the target critics'): an
+adaptation, since the reference builds on IQL, whose target is V(s′) with no policy in it. The reference acts
+ε-greedily (ε = 0.1) over that distribution in evaluation; here evaluation takes the greedy choice,
+deterministic like every method's. Its step-0 evaluation is therefore the composite's (an untrained critic
+choosing between π_β and the fresh policy), not π_β's: its max drop is measured from that start (wsrl.metrics).
+There is no offline critic to load: the critics are fresh, as every warm start's. Changes relative to TD3:
+the two proposals when acting, evaluating and bootstrapping, and an actor that does not start from π_β. Its
+own pretraining (collection acts with the composite).
 """
 
 import torch

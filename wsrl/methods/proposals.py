@@ -7,7 +7,8 @@ used, by a Boltzmann choice with inverse temperature α (the methods' α):
 
 when acting (a_π = π(s) + TD3's exploration noise) and in the TD target (a_π = π'(s') + TD3's smoothing;
 y = r + γ (1 − terminated) min_i Q'_i(s', ã') at the chosen ã'). Evaluation takes the greedy choice between
-π(s) and π_β(s). A method says which critic chooses (`choosing_critic`).
+π(s) and π_β(s). A method says which critic chooses (`choosing_critic`). The choice's Q values are fp32 under
+`precision: bf16` too.
 """
 
 from __future__ import annotations
@@ -33,7 +34,10 @@ class TwoProposals:
         """Per row, π_β's action where uniform < sigmoid(α (Q(s, a_β) − Q(s, a_π))), else the actor's (uniform
         None: the greedy choice, π_β's action where its Q is higher); and the chosen action's min_i Q_i."""
         rows = obs.shape[0]
-        q = self.choosing_critic()(torch.cat([obs, obs]), torch.cat([action, behaviour_action])).min(dim=0).values
+        # In fp32 even under precision bf16: bf16's spacing (2-4 at |Q| ~ 500) would round ΔQ to 0 or ±4.
+        with torch.autocast(self.device.type, enabled=False):
+            q = self.choosing_critic()(torch.cat([obs, obs]).float(), torch.cat([action, behaviour_action]).float())
+            q = q.min(dim=0).values
         q_actor, q_behaviour = q[:rows], q[rows:]
         if uniform is None:
             take_behaviour = q_behaviour > q_actor
