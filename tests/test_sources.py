@@ -13,7 +13,7 @@ import pytest
 import torch
 import yaml
 
-from helpers import SMOKE_CONFIG, snakemake
+from helpers import SMOKE_CONFIG, snakemake, study_copy
 from wsrl import config as study_config
 from wsrl import grid, minari_io
 from wsrl.envs import env_spec, make_env
@@ -170,10 +170,13 @@ def test_sources_that_are_not_configured_are_refused_before_any_job():
 
 
 @pytest.mark.study
-def test_a_study_with_a_dataset_and_an_actor_source_builds_to_findings(tmp_path):
+def test_a_study_with_a_dataset_and_an_actor_source_builds_to_findings(smoke_study, tmp_path):
     """A slice of the smoke study (HalfCheetah, level 5, ws_td3 and ccl_pqd, 2 seeds) from three sources: bc,
     `demos5` (the study's own Minari export of the level-5 demonstrations) and `expert5` (the level-5 expert's
-    actor file). BC on the exported dataset is bit-identical to BC on demos.npz (the round trip)."""
+    actor file). BC on the exported dataset is bit-identical to BC on demos.npz (the round trip). It forks
+    from the smoke study's expert, demonstrations and bc runs (their files, read only), so it builds only
+    what the two new sources add."""
+    study_copy(smoke_study, tmp_path, "runs", "pretrain", "bc_sources", "logs")  # (the dirs it writes in)
     config = yaml.safe_load(SMOKE_CONFIG.read_text())
     config["envs"] = {ENV: {**config["envs"][ENV], "methods": ["ws_td3", "ccl_pqd"],
                             "sources": ["bc", "demos5", "expert5"]}}
