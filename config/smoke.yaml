@@ -157,6 +157,10 @@ methods:
     measure_every: 100
     noise_samples: 50
     start_percentile: 0.5
+  ibrl:
+    alphas: [10]
+  pex:
+    alphas: [10]
   ppo_ws:
     rollout_steps: 256
     epochs: 2
