@@ -8,16 +8,18 @@ R_0 (4000 + N(0, 40²) per seed), then it dips at the first policy evaluation by
 (times 1 + N(0, 0.15²) per seed) and recovers linearly to its group's final level, with N(0, 250²)
 per evaluation (the spread of the default study's HalfCheetah 4K runs). Groups: ws_td3, ws_td3_q,
 bc_q_penalty, ppo_ws, two α of ccl_pqd and 12 other constraint points (the default grid's 16 points
-that start from π_β), and per-seed percentile differences for claim g.
+that start from π_β), per-seed percentile differences for claim g, and IBRL and PEX (claim i).
 
 Scenarios:
   null        every claim's hypothesis false at its boundary: no drop at all for a; for the rest a
               drop of the paper's size with ws_td3_q removing none of it (b1) or exactly half (b2),
               CCL-PQD dropping as WS-TD3 (c), bc_q_penalty removing exactly the margin (e), PPO
               alike WS-TD3 (f), percentiles alike (g), and every point of the front, CCL-PQD's
-              included, drawn at random along a plain trade-off between drop and performance (d);
+              included, drawn at random along a plain trade-off between drop and performance (d),
+              and IBRL and PEX alike CCL-PQD and WS-TD3 (i: its paired lines and its front);
   paper       effects of the paper's size (Table I, HalfCheetah 4K: WS-TD3 Min -589, CCL-PQD 2690
-              from a start of about 4000; PPO and the expert's critic as in Fig 1 and section 6).
+              from a start of about 4000; PPO and the expert's critic as in Fig 1 and section 6; IBRL
+              and PEX dropping as WS-TD3, a stand-in: the paper has no numbers of them).
 It prints, per claim line and seed count, the share of studies whose verdict is "supported": the
 false-positive rate under null (at most 2.5% by construction, 5% is the bound tests/test_claims.py
 checks) and the power under paper.
@@ -87,8 +89,9 @@ def panels(rng, n: int, scenario: str) -> list[tuple[tuple[str, ...], list[Group
                  # CCL-PQD at Table I's drop, above the trade-off by the performance it keeps
                  ("ccl_pqd", 0.01, PAPER_CCL_DROP, WS_FINAL - 100.0),
                  ("ccl_pqd", 0.0001, 0.5 * (PAPER_DROP + PAPER_CCL_DROP), WS_FINAL),
-                 ("ws_ddpg", math.nan, PAPER_DROP, WS_FINAL), ("ws_sac", math.nan, PAPER_DROP, WS_FINAL)]  # h
-        return [(tuple("a b1 b2 c d e f g h".split()), _groups(rng, n, specs + _others(rng)),
+                 ("ws_ddpg", math.nan, PAPER_DROP, WS_FINAL), ("ws_sac", math.nan, PAPER_DROP, WS_FINAL),  # h
+                 ("ibrl", 10.0, PAPER_DROP, WS_FINAL), ("pex", 10.0, PAPER_DROP, WS_FINAL)]  # i
+        return [(tuple("a b1 b2 c d e f g h i".split()), _groups(rng, n, specs + _others(rng)),
                  rng.normal(-20.0, 8.0, n))]
     # null: each claim's hypothesis false at its boundary
     no_drop = [("ws_td3", math.nan, 0.0, START)]
@@ -101,13 +104,17 @@ def panels(rng, n: int, scenario: str) -> list[tuple[tuple[str, ...], list[Group
                   ("ws_ddpg", math.nan, 2.0 * PAPER_DROP, WS_FINAL)]  # ... and exactly twice it
     front = [ws, ("ppo_ws", math.nan, *trade_off(1.0)),  # d: CCL-PQD a random point of the trade-off
              *[("ccl_pqd", a, *trade_off(rng.uniform())) for a in (0.01, 0.0001)], *_others(rng)]
+    # i: CCL-PQD alike IBRL and PEX (and so its 2 of the 5 points a random draw of the front's)
+    alike = [ws, *[(m, a, PAPER_DROP, WS_FINAL) for m, a in (("ccl_pqd", 0.01), ("ccl_pqd", 0.0001), ("ibrl", 10.0),
+                                                            ("pex", 10.0))]]
     return [(("a",), _groups(rng, n, no_drop), None),
             (("b1", "b2", "c", "e", "f", "g", "h"), _groups(rng, n, boundaries), rng.normal(0.0, 8.0, n)),
-            (("d",), _groups(rng, n, front), None)]
+            (("d",), _groups(rng, n, front), None),
+            (("i",), _groups(rng, n, alike), None)]
 
 
 # Under the null scenario, the lines whose hypothesis is false (b1 on ws_td3_qbuf, which removes half, is not).
-NULL_LINES = ("a: ws_td3:", "b1: ws_td3_q:", "b2: ws_td3_qbuf:", "b2: ws_td3_q:", "c", "d", "e", "f", "g",
+NULL_LINES = ("a: ws_td3:", "b1: ws_td3_q:", "b2: ws_td3_qbuf:", "b2: ws_td3_q:", "c", "d", "e", "f", "g", "i",
               "h: ws_sac: ratio of its max drop to WS-TD3's (not much milder)",  # (h's drop line is a's rule)
               "h: ws_ddpg: ratio of its max drop to WS-TD3's (not much deeper)")
 

@@ -170,6 +170,17 @@ methods:                     # `seeds:` overrides config.seeds for one method
   pex:                       # Zhang et al. 2023: frozen π_β beside a new policy, the critic's Boltzmann choice
     seeds: [0, 1, 2]
     alphas: [0.1, 10]        # inverse temperature (the reference's 10)
+  ccl_ens:                   # the paper's future work: CCL-PQD's confidence also reads an ensemble's disagreement
+    seeds: [0, 1, 2]
+    alphas: [1.0e-2, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5
+    critics: 5               # N critics (the TD target keeps TD3's first two)
+  jsrl:                      # Uchendu et al. 2023: π_β acts the first h steps of each episode, a curriculum lowers h
+    seeds: [0, 1, 2]
+    alphas: [0.05, 0.2]      # tolerance of the curriculum (README "Methods": why the tolerance is the knob)
+    stages: 10               # h_i = H (1 - i / n)
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
     seeds: [0, 1, 2, 3, 4]
     rollout_steps: 2048

@@ -154,6 +154,15 @@ methods:
     alphas: [0.1, 1, 10, 100]  # inverse temperature (the reference's 10)
   pex:                       # Zhang et al. 2023: frozen π_β beside a new policy, the critic's Boltzmann choice
     alphas: [0.1, 1, 10, 100]  # inverse temperature (the reference's 10)
+  ccl_ens:                   # the paper's future work: CCL-PQD's confidence also reads an ensemble's disagreement
+    alphas: [1.0e-2, 1.0e-3, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5
+    critics: 5               # N critics (the TD target keeps TD3's first two)
+  jsrl:                      # Uchendu et al. 2023: π_β acts the first h steps of each episode, a curriculum lowers h
+    alphas: [0, 0.05, 0.1, 0.2]  # tolerance of the curriculum
+    stages: 10               # h_i = H (1 - i / n)
   ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
     rollout_steps: 2048
     epochs: 10

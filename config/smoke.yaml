@@ -161,6 +161,15 @@ methods:
     alphas: [10]
   pex:
     alphas: [10]
+  ccl_ens:
+    alphas: [1.0e-2]
+    measure_every: 100
+    noise_samples: 50
+    start_percentile: 0.5
+    critics: 3
+  jsrl:
+    alphas: [0.1]
+    stages: 4
   ppo_ws:
     rollout_steps: 256
     epochs: 2

@@ -215,7 +215,8 @@ def test_with_no_effect_no_rule_says_supported_in_more_than_5_percent_of_studies
     """1,000 simulated studies of 5 seeds, each claim's hypothesis false at its boundary."""
     shares = verdict_rules.supported_shares(5, 1000, "null", Intervals(0.95, "student_t", 2000, 0), resamples=100)
     null_lines = {name: share for name, share in shares.items() if verdict_rules.is_null_line(name)}
-    assert {name.split(":")[0].split(" ")[0] for name in null_lines} == {"a", "b1", "b2", "c", "d", "e", "f", "g", "h"}
+    claims = {name.split(":")[0].split(" ")[0] for name in null_lines}
+    assert claims == {"a", "b1", "b2", "c", "d", "e", "f", "g", "h", "i"}
     assert all(share <= 0.05 for share in null_lines.values()), null_lines
 
 
@@ -266,3 +267,39 @@ def test_claim_h_ratio_is_undecided_where_td3s_own_drop_is_not_severe():
 
 def test_claim_h_without_the_other_bases_has_no_lines():
     assert not _h_lines([group("ws_td3", dip=60)])
+
+
+# --- i: CCL-PQD against today's baselines ----------------------------------------------------------------------
+def _i_lines(groups):
+    return [f for f in panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, 300, "test", ("i",)) if f.claim == "i"]
+
+
+def test_claim_i_pairs_ccl_pqd_with_each_baseline_on_drop_max_and_final_performance():
+    """IBRL drops deeper than CCL-PQD but ends higher: CCL-PQD's drop line is supported, its final line
+    contradicted; PEX is alike CCL-PQD: inconclusive both."""
+    groups = [group("ws_td3", dip=60), group("ccl_pqd", 0.01, dip=5, final=100),
+              group("ibrl", 10.0, dip=50, final=130), group("pex", 10.0, dip=5, final=100, seed=1)]
+    lines = [f for f in _i_lines(groups) if f.expected == ">"]
+    assert len(lines) == 6 and {f.group.method for f in lines} == {"ibrl", "pex"}
+    by = {(f.group.method, f.quantity.split(",")[0].removeprefix("paired difference of ")): f for f in lines}
+    assert all("ccl_pqd α=0.01 minus it" in f.quantity for f in lines)
+    assert by["ibrl", "max drop"].verdict == SUPPORTED and by["ibrl", "max drop"].estimate.point[0] == pytest.approx(
+        45, abs=2)
+    assert by["ibrl", "final performance"].verdict == CONTRADICTED
+    assert by["pex", "max drop"].verdict == INCONCLUSIVE and by["pex", "final performance"].verdict == INCONCLUSIVE
+
+
+def test_claim_i_tests_the_front_with_todays_baselines_added_and_claim_d_without_them():
+    """A baseline that dominates CCL-PQD takes it off claim i's front; claim d, the paper's methods only,
+    still has CCL-PQD on it and lists the baseline as left off."""
+    groups = [group("ws_td3", dip=60, final=140), *_trade_off(6),
+              group("ccl_pqd", 0.01, dip=2, final=150), group("pex", 10.0, dip=0, final=200)]
+    found = panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, 300, "test", ("d", "i"))
+    (d,) = [f for f in found if f.claim == "d"]
+    (front,) = [f for f in found if f.claim == "i" and f.expected == "front"]
+    assert d.verdict != CONTRADICTED and d.value == 1.0 and "pex α=10 (after the paper: claim i)" in d.detail
+    assert front.verdict == CONTRADICTED and front.value == 0.0 and "today's baselines added" in front.quantity
+
+
+def test_claim_i_without_todays_baselines_has_no_lines():
+    assert _i_lines([group("ws_td3", dip=60), group("ccl_pqd", 0.01, dip=5)]) == []

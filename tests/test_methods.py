@@ -399,3 +399,140 @@ def test_pex_chooses_by_the_online_critics_and_bootstraps_from_the_target_critic
     chosen = torch.where(take.unsqueeze(-1), behaviour_next, proposed)
     torch.testing.assert_close(y, b.reward + 0.99 * b.not_done * 2 * chosen.sum(-1))  # Q' = 2 Σa at the choice
     assert 0 < take.sum() < 64
+
+
+# --- ccl_ens -------------------------------------------------------------------------------------------------
+ENS_OPTIONS = {**CCL_OPTIONS, "critics": 4}
+
+
+def test_ccl_ens_disagreement_ratio_at_known_disagreements():
+    """r = mean_s min(1, u_β / u_π), u the std over the ensemble: state 0 disagrees twice as much at π(s) as at
+    π_β(s) (1/2), state 1 less (1), state 2 not at all at either (1)."""
+    from wsrl.methods.ccl_ens import disagreement_ratio
+
+    at_policy = torch.tensor([[0.0, 5.0, 3.0], [4.0, 5.0, 3.0]])  # [N = 2 critics, 3 states]
+    at_behaviour = torch.tensor([[1.0, 0.0, 3.0], [3.0, 9.0, 3.0]])
+    u_pi, u_beta = at_policy.std(dim=0), at_behaviour.std(dim=0)
+    assert u_pi[0] == pytest.approx(2 * u_beta[0]) and u_pi[1] < u_beta[1] and u_pi[2] == u_beta[2] == 0
+    assert float(disagreement_ratio(at_policy, at_behaviour)) == pytest.approx((0.5 + 1 + 1) / 3)
+
+
+def test_ccl_ens_where_the_ensemble_agrees_is_ccl_pqd():
+    """Every critic a copy of Q_1 (u = 0 everywhere): C is CCL-PQD's P on the same draws, so α and the actor's
+    gradient are CCL-PQD's; N critics, TD3's target from the first two."""
+    b = batch(16)
+    ens, pqd = make("ccl_ens", alpha=1e-3, options=ENS_OPTIONS), make("ccl_pqd", alpha=1e-3, options=CCL_OPTIONS)
+    assert [w.shape[0] for w in ens.critic.weights] == [4] * len(ens.critic.weights)
+    with torch.no_grad():
+        for w_ens, b_ens, w, bias in zip(ens.critic.weights, ens.critic.biases, pqd.critic.weights, pqd.critic.biases):
+            w_ens.copy_(w[:1].expand_as(w_ens))
+            b_ens.copy_(bias[:1].expand_as(b_ens))
+            w.copy_(w[:1].expand_as(w))
+            bias.copy_(bias[:1].expand_as(bias))
+    ens.actor.load_state_dict(pqd.actor.state_dict())
+    ens.generator.manual_seed(7), pqd.generator.manual_seed(7)
+    ens.refresh_alpha(b), pqd.refresh_alpha(b)
+    assert ens.current_alpha() == pqd.current_alpha() and ens.log.pop() == pqd.log.pop()
+    for a, c in zip(actor_grads(pqd, b), actor_grads(ens, b)):
+        torch.testing.assert_close(a, c, rtol=0, atol=0)
+
+
+def test_ccl_ens_tightens_the_constraint_where_pi_is_less_known_than_pi_beta():
+    """Where the ensemble disagrees more at π(s) than at π_β(s), C = P · r < P: a smaller α than P's alone."""
+    b = batch(16)
+    agent = make("ccl_ens", alpha=1e-3, options=ENS_OPTIONS)
+    from wsrl.methods.ccl import confidence_percentile, scheduled_alpha
+
+    with torch.no_grad():  # move the actor off π_β
+        for p in agent.actor.parameters():
+            p.add_(0.5)
+    g = agent.generator.get_state()
+    percentile = confidence_percentile(agent.critic.q1, b.obs, b.action, ENS_OPTIONS["noise_samples"],
+                                       agent.generator)
+    agent.generator.set_state(g)
+    with torch.no_grad():
+        q = agent.critic(torch.cat([b.obs, b.obs]), torch.cat([agent.actor(b.obs), agent.behaviour(b.obs)]))
+    from wsrl.methods.ccl_ens import disagreement_ratio
+
+    ratio = disagreement_ratio(q[:, :16], q[:, 16:])
+    assert 0 < ratio < 1
+    agent.refresh_alpha(b)
+    assert agent.log.pop()["confidence_p"] == pytest.approx(float(percentile * ratio))
+    assert agent.current_alpha() == pytest.approx(float(scheduled_alpha(percentile * ratio, 1e-3, 0.5)))
+
+
+def test_ccl_ens_target_takes_the_minimum_of_the_first_two_critics():
+    agent, b = make("ccl_ens", alpha=1e-2, options=ENS_OPTIONS), batch(16)
+
+    class Known(torch.nn.Module):  # Q_1 = Σa, Q_2 = Σa + 1, the others far below: ignored by the target
+        def forward(self, obs, action):
+            q = action.sum(-1)
+            return torch.stack([q, q + 1, q - 100, q - 1000])
+
+    agent.critic_target = Known()
+    agent.generator.manual_seed(3)
+    y = agent.td_target(b)
+    agent.generator.manual_seed(3)
+    expected = b.reward + agent.hp.discount * b.not_done * agent.target_action(b.next_obs).sum(-1)
+    torch.testing.assert_close(y, expected)
+
+
+# --- jsrl ------------------------------------------------------------------------------------------------------
+def _jsrl(alpha=0.05, stages=4):
+    agent = methods.get("jsrl").agent(SPEC, td3_config(), "cpu", 0, alpha=alpha, options={"stages": stages})
+    agent.load_actor(_actor_state())  # a π_β other than the fresh actor's initialisation
+    return agent
+
+
+def test_jsrl_guide_steps_and_curriculum_test_on_numbers():
+    from wsrl.methods.jsrl import advances, guide_steps
+
+    assert [guide_steps(1000, i, 10) for i in (0, 3, 10)] == [1000, 700, 0]
+    assert advances(95.0, 100.0, 0.05) and not advances(94.9, 100.0, 0.05)
+    assert advances(-105.0, -100.0, 0.05) and not advances(-105.1, -100.0, 0.05)  # |best| for negative returns
+
+
+def test_jsrl_switches_from_the_guide_to_the_new_policy_at_step_h_of_each_episode():
+    agent = _jsrl(stages=4)
+    agent.stage = 1  # h = round(100 (1 - 1/4)) = 75 of SPEC's 100-step episodes
+    obs = np.random.default_rng(0).standard_normal(OBS).astype(np.float32)
+    obs_t = torch.as_tensor(obs).unsqueeze(0)
+    with torch.no_grad():
+        guide, policy = agent.behaviour(obs_t)[0].numpy(), agent.actor(obs_t)[0].numpy()
+    assert not np.allclose(guide, policy)  # the exploration policy is fresh, not π_β
+    for episode in range(2):
+        agent.begin_episode()
+        rng, reference = np.random.default_rng(episode), np.random.default_rng(episode)
+        for t in range(100):
+            expected = agent.with_exploration_noise(guide if t < 75 else policy, reference)
+            np.testing.assert_array_equal(agent.explore(obs, rng), expected)
+
+
+def test_jsrl_curriculum_moves_on_when_the_evaluation_holds_within_the_tolerance_of_the_best():
+    agent = _jsrl(alpha=0.05, stages=2)
+    rows = [("collection", 100.0, 0), ("critic_only", 100.0, 0),  # only the policy phase moves it
+            ("policy", 96.0, 1), ("policy", 90.0, 1), ("policy", 120.0, 2), ("policy", 130.0, 2)]  # capped at n
+    for phase, value, stage in rows:
+        agent.end_evaluation({"phase": phase, "return_mean": value})
+        assert agent.stage == stage, (phase, value)
+    assert agent.best == 130.0
+    restored = _jsrl(alpha=0.05, stages=2)
+    restored.load_extra_state(agent.extra_state())
+    assert (restored.stage, restored.best, restored.episode_step) == (2, 130.0, 0)
+
+
+def test_jsrl_evaluates_the_combined_policy_and_its_step_0_is_pi_betas():
+    agent = _jsrl(stages=4)
+    ws = make("ws_td3")
+    ws.actor.load_state_dict(agent.behaviour.state_dict())
+    obs = np.random.default_rng(1).standard_normal((3, OBS)).astype(np.float32)
+    agent.begin_evaluation()
+    for _ in range(100):  # stage 0: the guide the whole episode, as ws_td3's π_β
+        np.testing.assert_array_equal(agent.act_batch(obs), ws.act_batch(obs))
+    agent.stage = 2  # h = 50
+    agent.begin_evaluation()
+    actions = [agent.act_batch(obs) for _ in range(100)]
+    with torch.no_grad():
+        policy = agent.actor(torch.as_tensor(obs)).numpy()
+    assert all(np.array_equal(a, ws.act_batch(obs)) for a in actions[:50])
+    assert all(np.array_equal(a, policy) for a in actions[50:])

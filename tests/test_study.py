@@ -374,7 +374,17 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
         expected |= {"e"} if "bc_q_penalty" in ran else set()
         expected |= {"g"} if panel in diagnosed else set()
         expected |= {"h"} if ran & {"ws_ddpg", "ws_sac"} else set()
+        today = {m for m in ran if methods.get(m).since_paper}
+        expected |= {"i"} if today and "ccl_pqd" in ran else set()
         assert found == expected, (panel, found)
+        i = table[(table["claim"] == "i") & (table["env"] == panel[0]) & (table["expert_level"] == panel[1])
+                  & (table["source"] == panel[2])]
+        paired = i[i["expected"] == ">"]  # 3 lines per baseline x α x CCL-PQD α, and the front with them on it
+        n_ccl = sum(k.method == "ccl_pqd" and (k.env, k.level, k.source) == panel and k.seed == 0
+                    for k in grid.warmstart_runs(smoke_config))
+        n_today = len({(k.method, k.alpha) for k in grid.warmstart_runs(smoke_config)
+                       if k.method in today and (k.env, k.level, k.source) == panel})
+        assert len(paired) == 3 * n_ccl * n_today and (i["expected"] == "front").sum() == (1 if today else 0)
     h = table[table["claim"] == "h"]  # three lines per other base and panel: its drop, its ratio to TD3's (2 sides)
     assert len(h) == 3 * len(h[["env", "expert_level", "source", "method"]].drop_duplicates())
     assert set(h["method"]) == {"ws_ddpg", "ws_sac"} & set(smoke_config["methods"])
@@ -382,7 +392,7 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     undecided = table["value"].isna()  # a line without evidence says why (here: h's ratio where a is not severe)
     assert (table.loc[undecided, "verdict"] == "inconclusive").all()
     assert table.loc[undecided, "notes"].str.len().gt(0).all()
-    tested = table[(table["claim"] != "d") & ~undecided]
+    tested = table[(table["expected"] != "front") & ~undecided]
     assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
     assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
     assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
@@ -393,6 +403,7 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
     assert front["notes"].str.contains(r"ws_sac \(base sac\)").all()  # other bases: claim h's, not the front's
+    assert front["notes"].str.contains(r"ibrl α=10 \(after the paper: claim i\)").all()  # claim i's front has it
     text = (smoke_study / grid.FINDINGS_MD).read_text()
     assert "supported" in text and "contradicted" in text and "inconclusive" in text  # the rule is stated
     assert all(claim.quote in text for claim in CLAIMS.values())

@@ -89,8 +89,17 @@ CLAIMS = {
                "{most_of_the_drop:g} and below 1 / (1 - {most_of_the_drop:g}): similar, neither much milder nor much "
                "deeper. The ratio lines are decided only where claim a holds (a ratio to a drop that is not severe "
                "says nothing) and are inconclusive otherwise"),
+    "i": Claim("CCL-PQD drops less than today's warm-start baselines, and performs better",
+               "not a claim of the paper: its comparison (section 6) stops at constraint methods of 2018-2020, and "
+               "section 8 names the next step, \"relaxing the constraint using metrics besides the percentile to "
+               "measure the confidence of the Q-net. Various methods such as Ensembles ...\"",
+               "for each method published after the paper (wsrl.methods: since_paper) and α, against each CCL-PQD α: "
+               "the mean over seeds of the paired difference (CCL-PQD - it) of per-run max drop, of max performance "
+               "and of final performance is above 0, each line its own test (contradicted: the baseline is "
+               "confidently better); and claim d's test of the front with their points added to it"),
 }
 OTHER_BASES = ("ws_ddpg", "ws_sac")  # claim h: the plain warm start of each other base
+TODAY_METRICS = ("max_drop", "max_performance", "final_performance")  # claim i, each CCL-PQD - baseline > 0
 
 
 @dataclass(frozen=True)
@@ -201,6 +210,14 @@ def paired_difference(mine: GroupCurves, reference: GroupCurves, metrics: list[s
     return intervals.estimate(mine.n, lambda index: d[:, index].mean(axis=-1), key)
 
 
+def _line(estimate: Estimates, i: int) -> Estimates:
+    """Row i of a multi-quantity estimate, as a one-quantity estimate (one line of findings)."""
+    return Estimates(estimate.point[i:i + 1], estimate.low[i:i + 1], estimate.high[i:i + 1], estimate.n,
+                     estimate.method, estimate.se[i:i + 1],
+                     None if estimate.distribution is None else estimate.distribution[i:i + 1],
+                     estimate.degenerate[i:i + 1])
+
+
 def decide_family(findings: list[Finding], level: float, min_seeds: int, correct: str | None) -> None:
     """Verdicts of one claim's tests: `correct` names the side ("support" / "contradict") that a
     "for some α" reading makes Holm-correct over the family, None for tests that stand alone."""
@@ -252,24 +269,27 @@ def off_the_front(method: str, complete_runs: int, diverged_runs: int, min_seeds
 
 
 def front_finding(groups: list[Group], intervals: Intervals, resamples: int, min_seeds: int,
-                  key: str) -> Finding | None:
-    """Claim d on one panel's groups (see CLAIMS["d"])."""
+                  key: str, claim: str = "d") -> Finding | None:
+    """Claim d on one panel's groups (see CLAIMS["d"]): the paper's methods; claim i's front line: the same test
+    with the methods published since added."""
     ccl = [g for g in groups if g.method == CCL]
     if not ccl:
         return None
     left_off, eligible = [], []
     for g in groups:
         why = off_the_front(g.method, g.n, g.n_diverged, min_seeds)
+        if not why and claim == "d" and methods.get(g.method).since_paper:
+            why = "after the paper: claim i"
         if why:
             left_off.append(f"{g.label} ({why})")
         else:
             eligible.append(g)
     is_ccl = np.array([g.method == CCL for g in eligible], dtype=bool)
-    quantity = "share of the Pareto front's points that are CCL-PQD"
+    quantity = "share of the Pareto front's points that are CCL-PQD" + (" (today's baselines added)" * (claim == "i"))
     detail = "left off the front: " + ", ".join(left_off) if left_off else ""
     n = min((g.n for g in ccl), default=0)
     if not is_ccl.any():
-        return Finding("d", ccl[0], quantity, None, math.nan, "front", None, _left_out(*ccl),
+        return Finding(claim, ccl[0], quantity, None, math.nan, "front", None, _left_out(*ccl),
                        f"no CCL-PQD group qualifies; {detail}", value=math.nan, extra={"n": n})
     rng = intervals.rng(key)
     xy = np.empty((resamples + 1, len(eligible), 2))
@@ -285,7 +305,7 @@ def front_finding(groups: list[Group], intervals: Intervals, resamples: int, min
     span = float(((fronts[1:] & is_ccl).sum(axis=1) / fronts[1:].sum(axis=1)).mean())
     summary = (f"{hits} of the front's {f} points are CCL-PQD ({k} of {m} points are); some CCL-PQD α on the front "
                f"in {on_front:.0%} of resamples; CCL-PQD's mean share of the front over resamples {span:.0%}")
-    finding = Finding("d", ccl[0], quantity, None, math.nan, "front", None, 0,
+    finding = Finding(claim, ccl[0], quantity, None, math.nan, "front", None, 0,
                       summary + (f"; {detail}" if detail else ""), value=hits / f,
                       extra={"n": min(g.n for g, c in zip(eligible, is_ccl) if c), "on_front": on_front, "p": p})
     finding.p_value = p
@@ -387,11 +407,7 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
                     finding = _no_evidence(claim, g, quantity, 0.0, expected, "no pair of complete runs",
                                            _left_out(g, ws))
                 else:
-                    single = Estimates(estimate.point[i:i + 1], estimate.low[i:i + 1], estimate.high[i:i + 1],
-                                       estimate.n, estimate.method, estimate.se[i:i + 1],
-                                       None if estimate.distribution is None else estimate.distribution[i:i + 1],
-                                       estimate.degenerate[i:i + 1])
-                    finding = Finding(claim, g, quantity, single, 0.0, expected, "paired difference",
+                    finding = Finding(claim, g, quantity, _line(estimate, i), 0.0, expected, "paired difference",
                                       _left_out(g, ws))
                 family.append(finding)
         if correct is None:
@@ -405,6 +421,26 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
     if d is not None:
         decide_front(d, intervals.confidence, level, min_seeds)
         out.append(d)
+    # i: CCL-PQD against the methods published since the paper, paired by seed; then the front with them on it
+    today = [g for g in groups if methods.get(g.method).since_paper]
+    for g in today:
+        for c in (c for c in groups if c.method == CCL):
+            pairs = pairs_with(g, c)  # (seeds, CCL-PQD's curves, the baseline's)
+            estimate = (None if pairs is None else paired_difference(
+                pairs[1], pairs[2], list(TODAY_METRICS), intervals, f"i|{key}|{c.label}|{g.label}"))
+            for i, metric in enumerate(TODAY_METRICS):
+                quantity = f"paired difference of {metric.replace('_', ' ')}, {c.label} minus it"
+                finding = (_no_evidence("i", g, quantity, 0.0, ">", "no pair of complete runs", _left_out(g, c))
+                           if estimate is None else
+                           Finding("i", g, quantity, _line(estimate, i), 0.0, ">", "paired difference",
+                                   _left_out(g, c)))
+                decide_family([finding], level, min_seeds, None)
+                out.append(finding)
+    if today and "i" in claims:
+        front = front_finding(groups, intervals, resamples, min_seeds, f"i-front|{key}", claim="i")
+        if front is not None:
+            decide_front(front, intervals.confidence, level, min_seeds)
+            out.append(front)
     # g: the percentile of a_β under Q_NL and Q_β (per seed)
     if percentile_differences is not None and len(percentile_differences):
         diffs = np.asarray(percentile_differences, dtype=np.float64)

@@ -21,7 +21,10 @@ class EvalResult:
 
 
 class Evaluator:
-    """Separate envs seeded from the run seed; each evaluation replays the same initial states."""
+    """Separate envs seeded from the run seed; each evaluation replays the same initial states.
+
+    The episodes run in lockstep: act_batch is called once per step t, with every episode still running at its
+    step t (a policy that acts by the step of the episode, JSRL's, counts the calls)."""
 
     def __init__(self, env_id: str, run_seed: int, episodes: int, max_episode_steps: int | None = None):
         self.envs = [make_env(env_id, max_episode_steps) for _ in range(episodes)]

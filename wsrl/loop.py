@@ -94,6 +94,7 @@ class OffPolicyRun:
     def reset_env(self, stream: int) -> None:
         self.obs, _ = self.env.reset(seed=training_seed(self.run_seed, stream))
         self.episode_return = 0.0
+        self.agent.begin_episode()
 
     def _action(self, phase: str) -> np.ndarray:
         if phase == COLLECTION and self.phases.random_collection:
@@ -120,6 +121,7 @@ class OffPolicyRun:
                 self.last_episode_return, self.episodes = self.episode_return, self.episodes + 1
                 self.obs, _ = self.env.reset()
                 self.episode_return = 0.0
+                self.agent.begin_episode()
             if phase != COLLECTION:
                 batch = self.buffer.sample(batch_size, self.agent.generator)
                 self.agent.update(batch, update_policy=phase == POLICY)
@@ -141,12 +143,14 @@ class OffPolicyRun:
         if parameter is not None:
             raise Diverged(self.label, self.step, parameter, self.rows)
         self._check_losses()
+        self.agent.begin_evaluation()
         result = self.evaluator(self.agent.act_batch)
         row = evaluation_row(self.step, self.phases.phase_after(self.step), result, self.agent.log.pop(),
                              wall_seconds=self.elapsed_before + time.perf_counter() - self.started,
                              alpha_effective=self.agent.current_alpha(),
                              q_action_grad_norm=self._action_gradient_norm())
         self.rows.append(row)
+        self.agent.end_evaluation(row)
         elapsed = time.perf_counter() - self.started
         print(
             f"[{self.label}] step {self.step:>8d}/{self.phases.total} {row['phase']:<11s} "

@@ -293,8 +293,22 @@ class TD3:
 
     def explore(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """The training action: π(s) + N(0, exploration_noise · max_action), clipped to the range."""
-        action = self.act(obs) + rng.normal(0.0, self.noise_scale)
+        return self.with_exploration_noise(self.act(obs), rng)
+
+    def with_exploration_noise(self, action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        action = action + rng.normal(0.0, self.noise_scale)
         return np.clip(action, self.spec.action_low, self.spec.action_high).astype(np.float32)
+
+    # --- the loop's events, for a method that acts by the step of its episode (JSRL) ----------------
+    def begin_episode(self) -> None:
+        """A training episode starts (the loop calls it after every reset of its env)."""
+
+    def begin_evaluation(self) -> None:
+        """An evaluation starts: act_batch is then called once per step, every episode still running at the same
+        step (wsrl.evaluation)."""
+
+    def end_evaluation(self, row: dict) -> None:
+        """An evaluation ended with this curve row (its step, phase, return_mean, ...)."""
 
     @torch.no_grad()
     def act_batch(self, obs: np.ndarray) -> np.ndarray:

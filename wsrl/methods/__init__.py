@@ -44,6 +44,9 @@ class Method:
     runner: Callable[..., Any] | None = None
     # The base algorithm the method changes (wsrl.bases: td3, ddpg, sac); its hyperparameters are the base's.
     base: str = "td3"
+    # True for a warm-start method published after the paper (IBRL, PEX, ...): claim i compares CCL-PQD with it,
+    # and claim d's front keeps to the paper's methods (Fig 12 draws every method on its front).
+    since_paper: bool = False
 
     @property
     def needs_expert_critic(self) -> bool:

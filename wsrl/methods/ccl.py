@@ -64,15 +64,19 @@ class ConfidenceSchedule:
         self.scheduled = torch.tensor(float(self.alpha), device=self.device)
         self._measured_at: int | None = None
 
+    def confidence(self, batch: Batch) -> torch.Tensor:
+        """The critic's confidence in [0, 1] that sets α: P of eq. 8 (CCL-ENS measures its own)."""
+        percentile = confidence_percentile(self.critic.q1, batch.obs, batch.action,
+                                           self.options["noise_samples"], self.generator)
+        self.log.add("confidence_p", percentile)
+        return percentile
+
     def refresh_alpha(self, batch: Batch) -> None:
         every = self.options["measure_every"]
         if self._measured_at is not None and self.critic_updates - self._measured_at < every:
             return
-        percentile = confidence_percentile(self.critic.q1, batch.obs, batch.action,
-                                           self.options["noise_samples"], self.generator)
-        self.scheduled = scheduled_alpha(percentile, self.alpha, self.options["start_percentile"])
+        self.scheduled = scheduled_alpha(self.confidence(batch), self.alpha, self.options["start_percentile"])
         self._measured_at = self.critic_updates
-        self.log.add("confidence_p", percentile)
 
     def current_alpha(self) -> float:
         return float(self.scheduled)

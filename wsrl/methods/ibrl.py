@@ -41,4 +41,5 @@ METHOD = Method(
     alpha="inverse temperature of the choice between the two proposals (reference: 10; large is greedy)",
     alpha_domain={"minimum": 0},  # 0: a fair coin between the proposals
     changes_pretraining=True,
+    since_paper=True,
 )

@@ -41,4 +41,5 @@ METHOD = Method(
     alpha="inverse temperature of the choice between π_β and the new policy (reference: 10)",
     alpha_domain={"minimum": 0},  # 0: a fair coin between the policies
     changes_pretraining=True,
+    since_paper=True,
 )
