@@ -40,7 +40,10 @@ POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_
                          "ddpg": 6.36, "sac": 12.38,  # (from scratch: its warm start's update)
                          # the same way (update rate vs ws_td3's 0.909 and 0.763), plus the choice's critic
                          # forward of two rows per env step (~0.1 s per 1K): not end to end
-                         "ibrl": 7.36, "pex": 8.67}
+                         "ibrl": 7.36, "pex": 8.67,
+                         # the same way: CCL-ENS's 3 more critics, 0.561x ws_td3's update rate (5 critics); JSRL's
+                         # update is TD3's (0.1x apart in that run: noise) and it acts with one forward: ws_td3's
+                         "ccl_ens": 11.48, "jsrl": 6.64}
 BASELINE_RULES = ("td3_baseline", "scratch_baseline")  # TD3 from scratch; the other bases from scratch
 CRITIC_ONLY_FRACTION = 0.8  # a critic-only step costs this share of a TD3 policy step (pretraining: 133-170 s)
 ACTING_SECONDS = 0.25e-3  # one actor forward and buffer write per env step, at the reference sizes
