@@ -40,10 +40,11 @@ def _finish(process: subprocess.Popen) -> tuple[int, str, str]:
     return process.returncode, out, err
 
 
-def _interrupt(workdir: Path, config: dict, args: tuple[str, ...], resume_dir: Path, how: int, seed: int) -> str:
-    """Start the stage, wait for its state to be saved a random number of times, then send `how`."""
+def _interrupt(workdir: Path, config: dict, args: tuple[str, ...], resume_dir: Path, how: int, seed: int,
+               saves: tuple[int, int] = (1, 4)) -> str:
+    """Start the stage, wait for its state to be saved a random number of times in [saves), then send `how`."""
     rng = np.random.default_rng(seed)
-    saves = int(rng.integers(1, 4))
+    saves = int(rng.integers(*saves))
     process = _stage(workdir, config, *args)
     deadline = time.time() + 300
     seen, last = 0, None
@@ -132,16 +133,25 @@ def references(smoke_study, smoke_config, tmp_path_factory):
     return config, build
 
 
-@pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
-@pytest.mark.parametrize("method", ["ccl_pqd", "ppo_ws"])
+@pytest.mark.parametrize("method,how", [("ccl_pqd", signal.SIGKILL), ("ccl_pqd", signal.SIGTERM),
+                                        ("ppo_ws", signal.SIGKILL), ("ppo_ws", signal.SIGTERM),
+                                        ("jsrl", signal.SIGKILL)],
+                         ids=["ccl_pqd-kill-9", "ccl_pqd-sigterm", "ppo_ws-kill-9", "ppo_ws-sigterm", "jsrl-kill-9"])
 def test_a_killed_warm_start_run_resumes_bit_identical(smoke_study, references, tmp_path, how, method):
+    """JSRL's curriculum stage, best return and step of the episode are part of the state: it is killed after
+    its curriculum's first move (the evaluation at step 1,500 of the smoke study; from the fork at 1,200, saves
+    every 70 steps: the 5th-7th), mid-episode (100-step episodes), where a step of the episode restored as 0
+    would let the guide act past h."""
     config, build = references
+    if method == "jsrl":
+        config = {**config, "resume": {**config["resume"], "every_steps": 70}}
     key = next(k for k in grid.warmstart_runs(config) if k.method == method and k.env == "HalfCheetah-v5")
     args = _warmstart_args(key)
     reference = build(method, config, args)
     resumed = study_copy(smoke_study, tmp_path / "resumed", "runs")
-    seed = {"ccl_pqd": 1, "ppo_ws": 2}[method]
-    _interrupt(resumed, config, args, resumed / key.directory / RESUME_DIR, how, seed=seed)
+    seed = {"ccl_pqd": 1, "ppo_ws": 2, "jsrl": 3}[method]
+    _interrupt(resumed, config, args, resumed / key.directory / RESUME_DIR, how, seed=seed,
+               saves=(5, 8) if method == "jsrl" else (1, 4))
     _compare_run(reference, resumed, key, config["diagnostics"]["checkpoint_steps"])
     _no_temporaries(resumed / key.directory)
 
