@@ -436,8 +436,14 @@ FIGURES = {
     "fig8_grad_clip": lambda c: _runs(c, "grad_clip"),
     "fig10_bc_policy_penalty": lambda c: _runs(c, "bc_policy_penalty"),
     "fig11_ccl_pqd": lambda c: _runs(c, "ccl_pqd"),
+    "fig11_todays_baselines": lambda c: _runs(c, "ccl_pqd") and any(_runs(c, m) for m in todays_baselines()),
     "fig12_pareto": lambda c: True,
 }
+
+
+def todays_baselines() -> list[str]:
+    """The methods published after the paper (claim i): IBRL, PEX, JSRL, CCL-ENS."""
+    return [name for name, method in methods.registry().items() if method.since_paper]
 
 
 def figure_names(config: dict) -> list[str]:

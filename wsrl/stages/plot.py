@@ -47,6 +47,9 @@ FIGURES = {
     "fig8_grad_clip": ("Gradient clipping thresholds against WS-TD3 (Fig 8)", _curves(["grad_clip", "ws_td3"])),
     "fig10_bc_policy_penalty": ("BC policy penalty against WS-TD3 (Fig 10)", _curves(["bc_policy_penalty", "ws_td3"])),
     "fig11_ccl_pqd": ("CCL-PQD against WS-TD3 and TD3 (Fig 11)", _curves(["ccl_pqd", "ws_td3", grid.SCRATCH_TD3])),
+    # the paper's Fig 11 with the methods published since beside it (claim i; the paper's figure stays as it was)
+    "fig11_todays_baselines": ("CCL-PQD against the methods published since the paper, and WS-TD3 (Fig 11, claim i)",
+                               _curves(["ccl_pqd", "ws_td3", *grid.todays_baselines()])),
     "fig12_pareto": ("Max drop against max performance, one point per method x α (Fig 12)",
                      lambda curves, summary, title, path, stats: pareto(summary, path, stats["min_seeds"])),
 }
