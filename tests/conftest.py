@@ -4,8 +4,8 @@ Set WSRL_SMOKE_DIR to a directory that already holds a built smoke study to vali
 without rebuilding (the fixture then only checks that Snakemake has nothing left to do).
 
 Under pytest-xdist (README's test command: `-n 2`, whole files per worker) the workers share one smoke
-study: the first to need it builds it (Snakemake's -j2 takes both cores) while the other waits on a lock.
-Test files that do not need it are run first, so neither core idles while the study is built.
+study: the first to need it builds it under a lock. test_study.py runs first, so one worker builds the study
+from the start while the other runs the files that do not need it; the other files with the study follow.
 """
 
 from __future__ import annotations
@@ -25,23 +25,27 @@ from wsrl import config as study_config
 # slower on two threads (measured: the parity test of ws_td3_q 21 s -> 7 s), and the cores go to Snakemake's jobs.
 torch.set_num_threads(1)
 
-# Files that need the smoke study, the longest first (measured in CI's --durations): a worker that takes the
-# last long one does not leave the other idle at the end.
+# Files that need the smoke study. Under -n 2 the first starts its build at once (Snakemake -j2) while the other
+# worker runs the files without the study; the rest follow, the longest first (measured in CI's --durations),
+# so a worker that takes the last long one does not leave the other idle at the end.
+BUILDS_THE_STUDY = "test_study.py"
 SMOKE_FILES_LONGEST_FIRST = ["test_slurm.py", "test_resume.py", "test_failures.py", "test_sources.py",
-                             "test_study.py", "test_diagnostics.py", "test_resources.py"]
+                             "test_diagnostics.py", "test_resources.py"]
 
 
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """Files without the smoke study first, then the files with it, the longest first."""
+    """test_study.py first, then the files without the smoke study, then the other files with it."""
     needs_study = {item.path.name for item in items if "smoke_study" in item.fixturenames}
-    unlisted = needs_study - set(SMOKE_FILES_LONGEST_FIRST)
+    unlisted = needs_study - {BUILDS_THE_STUDY, *SMOKE_FILES_LONGEST_FIRST}
     if unlisted:
         raise pytest.UsageError(f"tests/conftest.py: add {sorted(unlisted)} to SMOKE_FILES_LONGEST_FIRST")
 
     def rank(item) -> int:
         name = item.path.name
-        return SMOKE_FILES_LONGEST_FIRST.index(name) + 1 if name in needs_study else 0
+        if name == BUILDS_THE_STUDY:
+            return 0
+        return SMOKE_FILES_LONGEST_FIRST.index(name) + 2 if name in needs_study else 1
 
     items.sort(key=rank)  # stable: the order within a file is kept
 
