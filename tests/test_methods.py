@@ -401,6 +401,22 @@ def test_pex_chooses_by_the_online_critics_and_bootstraps_from_the_target_critic
     assert 0 < take.sum() < 64
 
 
+def test_pex_evaluates_pi_beta_until_its_critic_has_learned_then_the_greedy_choice():
+    """R_0 is π_β's return for PEX too: before the first critic update the (arbitrary) choice is not taken."""
+    agent = methods.get("pex").agent(SPEC, td3_config(), "cpu", 0, alpha=2.0, options={})
+    agent.load_actor(_actor_state())
+    agent.critic = _SumCritic()
+    obs = torch.randn(32, OBS)
+    behaviour, fresh = agent.behaviour(obs), agent.actor(obs)
+    if (behaviour.sum(-1) > fresh.sum(-1)).all():  # a critic (Q = −Σa) whose choice takes the new policy
+        agent.critic = lambda o, a: -_SumCritic()(o, a)
+    greedy = agent.choose(obs, fresh, behaviour, None)[0]
+    assert not torch.equal(greedy, behaviour)
+    torch.testing.assert_close(torch.as_tensor(agent.act_batch(obs.numpy())), behaviour, rtol=0, atol=0)
+    agent.critic_updates = 1
+    torch.testing.assert_close(torch.as_tensor(agent.act_batch(obs.numpy())), greedy, rtol=0, atol=0)
+
+
 # --- ccl_ens -------------------------------------------------------------------------------------------------
 ENS_OPTIONS = {**CCL_OPTIONS, "critics": 4}
 

@@ -9,8 +9,9 @@ values, as the reference's `select_action` (inv_temperature 10 there; wsrl/metho
 and the TD target bootstraps from the same composite choice at s' (its value the target critics'): an
 adaptation, since the reference builds on IQL, whose target is V(s′) with no policy in it. The reference acts
 ε-greedily (ε = 0.1) over that distribution in evaluation; here evaluation takes the greedy choice,
-deterministic like every method's. Its step-0 evaluation is therefore the composite's (an untrained critic
-choosing between π_β and the fresh policy), not π_β's: its max drop is measured from that start (wsrl.metrics).
+deterministic like every method's, once the critic has had an update: before that (step 0 and the
+collection phase) a fresh critic's greedy choice is arbitrary, so evaluation acts with π_β, and every warm
+start's R_0 is π_β's return: PEX's max drop counts the composite's fall below π_β (wsrl.metrics).
 There is no offline critic to load: the critics are fresh, as every warm start's. Changes relative to TD3:
 the two proposals when acting, evaluating and bootstrapping, and an actor that does not start from π_β. Its
 own pretraining (collection acts with the composite).
@@ -31,6 +32,12 @@ class PEX(TwoProposals, TD3):
 
     def load_actor(self, actor_state):
         self.behaviour.load_state_dict(actor_state)  # π_β joins the policy set; the new policy stays fresh
+
+    @torch.no_grad()
+    def act_batch(self, obs):
+        if self.critic_updates == 0:  # the critic knows nothing yet: the start is π_β, as every warm start's
+            return self.behaviour(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).cpu().numpy()
+        return super().act_batch(obs)
 
 
 METHOD = Method(
