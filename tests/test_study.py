@@ -427,19 +427,19 @@ def test_paper_comparison_sets_table_one_beside_the_study(smoke_study, smoke_con
     assert len(rows) == len(table) and all(line.endswith("† |") for line in rows) and "-576.9 (1 (and 4))" in text
 
 
-def test_perturbation_starts_where_every_other_method_starts(smoke_study, smoke_config):
+def test_every_warm_start_starts_at_pi_betas_return(smoke_study, smoke_config):
+    """R_0, the start every max drop is measured from, is π_β's return for every method: the step-0 evaluation
+    equals ws_td3's of the same fork (perturbation, JSRL's guide, PEX before its critic learns, SAC's mean)."""
     curves = pd.read_parquet(smoke_study / grid.CURVES)
-    start = curves[curves["step"] == 0]
-    checked = 0
+    start = curves[curves["step"] == 0].set_index(["env", "expert_level", "source", "seed", "method", "alpha"])
+    reference = {k[:4]: v for k, v in start["return_mean"].items() if k[4] == "ws_td3"}
+    checked = set()
     for key in grid.warmstart_runs(smoke_config):
-        if key.method != "perturbation":
-            continue
-        same_run = (start["env"] == key.env) & (start["expert_level"] == key.level) & (start["seed"] == key.seed)
-        mine = start.loc[same_run & (start["method"] == "perturbation"), "return_mean"]
-        reference = start.loc[same_run & (start["method"] == "ws_td3"), "return_mean"]
-        assert mine.tolist() == reference.tolist()
-        checked += 1
-    assert checked
+        row = start.loc[(key.env, key.level, key.source, key.seed, key.method)]["return_mean"]
+        mine = row.to_numpy() if key.alpha == grid.NO_ALPHA else row[row.index == grid.alpha_value(key.alpha)]
+        assert len(mine) >= 1 and (mine == reference[(key.env, key.level, key.source, key.seed)]).all(), key
+        checked.add(key.method)
+    assert {"perturbation", "pex", "jsrl", "ws_sac"} <= checked
 
 
 def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, tmp_path):
