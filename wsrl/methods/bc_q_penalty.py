@@ -12,23 +12,12 @@ Before the policy phase π' is the behavioural actor itself, so D = 0 and the co
 and critic-only phases are TD3's: runs fork from the shared pretraining.
 """
 
-import copy
-
 from wsrl.methods import ACTOR, Method
+from wsrl.methods.frozen_behaviour import FrozenBehaviour
 from wsrl.td3 import TD3
 
 
-class BCQPenalty(TD3):
-    state_attributes = TD3.state_attributes + ("behaviour",)
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.behaviour = copy.deepcopy(self.actor).requires_grad_(False)  # π_β, set by load_actor
-
-    def load_actor(self, actor_state):
-        super().load_actor(actor_state)
-        self.behaviour.load_state_dict(actor_state)
-
+class BCQPenalty(FrozenBehaviour, TD3):
     def td_target(self, batch):
         target = super().td_target(batch)
         distance = (self.behaviour(batch.next_obs) - self.actor_target(batch.next_obs)).square().mean(dim=-1)

@@ -20,13 +20,13 @@ degrades; P is what sees that ignorance (P ≈ 0.5 on a fresh critic). π_β is 
 CCL-PQD's action gradient with this C.
 """
 
-import copy
 
 import torch
 
 from wsrl.methods import ACTOR, Method
 from wsrl.methods.ccl import OPTIONS, confidence_percentile
 from wsrl.methods.ccl_pqd import CCLPQD
+from wsrl.methods.frozen_behaviour import FrozenBehaviour
 
 
 def disagreement_ratio(q_policy: torch.Tensor, q_behaviour: torch.Tensor) -> torch.Tensor:
@@ -38,20 +38,11 @@ def disagreement_ratio(q_policy: torch.Tensor, q_behaviour: torch.Tensor) -> tor
     return ratio.mean()
 
 
-class CCLENS(CCLPQD):
-    state_attributes = CCLPQD.state_attributes + ("behaviour",)
+class CCLENS(FrozenBehaviour, CCLPQD):
 
     @property
     def critic_count(self) -> int:
         return self.options["critics"]
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.behaviour = copy.deepcopy(self.actor).requires_grad_(False)  # π_β, set by load_actor
-
-    def load_actor(self, actor_state):
-        super().load_actor(actor_state)
-        self.behaviour.load_state_dict(actor_state)
 
     def td_target(self, batch):
         """TD3's: y = r + γ (1 − terminated) min(Q'_1, Q'_2)(s', ã'); the other critics only measure."""

@@ -23,14 +23,10 @@ from wsrl.td3 import TD3
 
 
 class IBRL(TwoProposals, TD3):
-    state_attributes = TD3.state_attributes + ("behaviour",)
 
     def choosing_critic(self) -> torch.nn.Module:
         return self.critic_target
 
-    def load_actor(self, actor_state):
-        super().load_actor(actor_state)  # the actor starts as π_β
-        self.behaviour.load_state_dict(actor_state)
 
 
 METHOD = Method(

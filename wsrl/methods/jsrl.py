@@ -21,7 +21,6 @@ curriculum, and an actor that does not start from π_β. Its own pretraining (th
 is the fresh actor's).
 """
 
-import copy
 import math
 
 import numpy as np
@@ -29,6 +28,7 @@ import torch
 
 from wsrl.loop import POLICY
 from wsrl.methods import ACTOR, Method
+from wsrl.methods.frozen_behaviour import FrozenBehaviour
 from wsrl.td3 import TD3
 
 
@@ -42,17 +42,13 @@ def advances(episode_return: float, best: float, tolerance: float) -> bool:
     return episode_return >= best - tolerance * abs(best)
 
 
-class JSRL(TD3):
-    state_attributes = TD3.state_attributes + ("behaviour",)
+class JSRL(FrozenBehaviour, TD3):
+    fresh_actor = True  # π_β guides (`behaviour`); the exploration policy starts fresh
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self.behaviour = copy.deepcopy(self.actor).requires_grad_(False)  # the guide π_β, set by load_actor
         self.stage, self.best = 0, -math.inf  # curriculum stage i; best evaluation return so far
         self.episode_step = self.evaluation_step = 0
-
-    def load_actor(self, actor_state):
-        self.behaviour.load_state_dict(actor_state)  # π_β guides; the exploration policy stays fresh
 
     @property
     def guided_steps(self) -> int:

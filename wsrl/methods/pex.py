@@ -25,13 +25,10 @@ from wsrl.td3 import TD3
 
 
 class PEX(TwoProposals, TD3):
-    state_attributes = TD3.state_attributes + ("behaviour",)
+    fresh_actor = True  # π_β joins the policy set (`behaviour`); the new policy starts fresh
 
     def choosing_critic(self) -> torch.nn.Module:
         return self.critic
-
-    def load_actor(self, actor_state):
-        self.behaviour.load_state_dict(actor_state)  # π_β joins the policy set; the new policy stays fresh
 
     @torch.no_grad()
     def act_batch(self, obs):

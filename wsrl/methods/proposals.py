@@ -13,18 +13,14 @@ y = r + γ (1 − terminated) min_i Q'_i(s', ã') at the chosen ã'). Evaluation
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import torch
 
+from wsrl.methods.frozen_behaviour import FrozenBehaviour
 
-class TwoProposals:
+
+class TwoProposals(FrozenBehaviour):
     """Mixin before TD3 in a method's bases: the frozen π_β (`behaviour`) and the choice."""
-
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.behaviour = copy.deepcopy(self.actor).requires_grad_(False)  # π_β, set by load_actor
 
     def choosing_critic(self) -> torch.nn.Module:
         raise NotImplementedError
