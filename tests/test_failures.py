@@ -19,7 +19,7 @@ import pytest
 import torch
 import yaml
 
-from helpers import SMOKE_CONFIG, snakemake, study_copy, td3_config
+from helpers import REPO, SMOKE_CONFIG, snakemake, study_copy, td3_config
 from wsrl import config as study_config
 from wsrl import grid, methods
 from wsrl.io import CheckpointError, OutputError, load_torch, save_json, save_torch
@@ -492,6 +492,13 @@ def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
     assert [(c["seed"], c["stopped"]) for c in recorded["arguments"]["candidates"]] == [(0, "budget"), (1, "reached")]
     curve = pd.read_parquet(tmp_path / grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="10"))
     assert (curve["seed"] == 1).all() and curve["step"].iloc[-1] == snapshot["step"]
+    passed_over, used = recorded["arguments"]["candidates"]  # each candidate's training time is on record
+    assert passed_over["wall_seconds"] > 0 and used["wall_seconds"] == curve["wall_seconds"].iloc[-1]
+    report = subprocess.run([sys.executable, str(REPO / "benchmarks" / "expert_runs.py"), "--workdir", str(tmp_path),
+                             "--config", str(tmp_path / "config-under-test.yaml")],
+                            capture_output=True, text=True, check=True).stdout  # README "Runtimes"' table
+    assert re.search(r"\| HalfCheetah-v5 \| 10 \| 0 \| budget \| 6,000 \| .* \|\n"
+                     r"\| HalfCheetah-v5 \| 10 \| 1 \| reached \| ", report), report
     assert not any((tmp_path / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="10")).glob("seed*"))
 
 

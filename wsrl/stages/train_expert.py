@@ -60,6 +60,7 @@ class Candidate:
     best_step: int
     stopped: str  # reached | plateau | budget | diverged
     last_step: int
+    wall_seconds: float  # the run's training time to its stop, over every resumed segment
     diverged: str = ""
 
     def describe(self, level: str) -> str:
@@ -124,7 +125,8 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
         resume.save(run.resume_state(), run.buffer)
         resume.release()
     last = now["plateau_at"] if stopped == "plateau" else run.step
-    outcome = Candidate(seed, now["reached"], now["best"], now["best_step"], stopped, last, diverged)
+    wall = now["reached"]["wall_seconds"] if now["reached"] is not None else run.rows[-1]["wall_seconds"]
+    outcome = Candidate(seed, now["reached"], now["best"], now["best_step"], stopped, last, wall, diverged)
     return outcome, run, spec
 
 
@@ -172,7 +174,7 @@ def expert(config: dict, env_id: str, level: str) -> None:
     # The provenance names the seed used and how every candidate before it ended.
     identity = {"stage": "train-expert", "env": env_id, "level": level, "seed": seed,
                 "candidates": [{"seed": c.seed, "stopped": c.stopped, "best_return": c.best, "best_step": c.best_step,
-                                "last_step": c.last_step} for c in tried]}
+                                "last_step": c.last_step, "wall_seconds": c.wall_seconds} for c in tried]}
     record_config(Path(grid.EXPERT_DIR.format(env=env_id, level=level)), "train-expert", identity, config,
                   settings=settings.train_expert(config, env_id, level))
     print(f"  reached level {level} with seed {seed} at step {reached['step']} (return {reached['return_mean']:.1f}); "
