@@ -86,14 +86,18 @@ envs:
     expert: {kind: td3, seed: 0, levels: [4000, 10000], max_steps: 3000000}
     bc_steps: 5000
   Hopper-v5:
-    # TD3 seed 0 sits on a plateau near 300-377 from 75K to 215K steps (README "Experts"): candidate seeds,
-    # tried in order, and a plateau rule that hands over after 30 evaluations (150K steps) without a new best.
-    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, levels: [2000], max_steps: 1000000}
+    # TD3 seed 0 sits on a plateau near 300-386 from 75K steps on (README "Experts"): candidate seeds, tried in
+    # order, and a plateau rule that hands over after 30 evaluations (150K steps) without a gain of 5% of the
+    # level (100) over the last best that counted (noise on the plateau makes new bests of a few points).
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [2000],
+             max_steps: 1000000}
   Humanoid-v5:
-    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, levels: [2000], max_steps: 1000000}
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [2000],
+             max_steps: 1000000}
   Ant-v5:
     # The paper does not state Ant's level; 4000 follows Fig 1's "~4K reward expert".
-    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, levels: [4000], max_steps: 1000000}
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [4000],
+             max_steps: 1000000}
   FetchPush-v4:
     expert: {kind: scripted}
     demo_episodes: 1001

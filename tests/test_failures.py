@@ -502,6 +502,32 @@ def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
     assert not any((tmp_path / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="10")).glob("seed*"))
 
 
+def test_the_plateau_rule_with_a_minimum_gain_is_not_held_off_by_noise():
+    """Hand-built evaluations like Hopper-v5 seed 0's (README "Runtimes"): a climb to 315 at 75K, 377 at 100K,
+    then noise on the plateau with a slightly higher best, 386 at 210K. Any new best restarts the count
+    (min_gain 0: no stop by 300K with 30 evaluations of 5K); with a gain of 5% of the 2,000 level (100) the
+    last progress is 315 at 75K, so it stops at 225K. A real climb (+150) restarts it."""
+    from wsrl.stages.train_expert import _progress
+
+    steps = range(0, 300_001, 5_000)
+    plateau = {s: 100.0 + s / 500 if s < 75_000 else 377.0 if s == 100_000 else 386.0 if s == 210_000
+               else 300.0 + (s % 20_000) / 1_000 for s in steps}
+    rows = [{"step": s, "return_mean": r} for s, r in plateau.items()]
+    strict = _progress(rows, 2000, 30, 5_000, 25_000)
+    assert strict["plateau_at"] is None and (strict["best"], strict["best_step"]) == (386.0, 210_000)
+    gained = _progress(rows, 2000, 30, 5_000, 25_000, min_gain=100)
+    assert gained["plateau_at"] == 225_000 and (gained["best"], gained["best_step"]) == (386.0, 210_000)
+    climbing = [{**row, "return_mean": 530.0} if row["step"] == 200_000 else row for row in rows]
+    assert _progress(climbing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] is None  # 200K + 150K > 300K
+
+
+def test_a_plateau_gain_without_a_plateau_rule_is_refused(smoke):
+    config = _candidates_config(smoke, seeds=[0, 1], level=10, max_steps=6000)
+    config["envs"]["HalfCheetah-v5"]["expert"]["plateau_min_gain"] = 0.05
+    with pytest.raises(study_config.ConfigError, match=r"config.envs.HalfCheetah-v5.expert.plateau_min_gain"):
+        study_config.validate(config)
+
+
 def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke, tmp_path):
     """Seed 2 at smoke size never beats its first evaluation: with plateau_evaluations 5 (evaluations every 300
     steps, counted from the end of the 1,000 uniform-random steps) it stops at step 2,700 of a 40,000-step

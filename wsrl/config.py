@@ -282,6 +282,9 @@ def _check_semantics(config: dict) -> None:
             if "seed" not in env_cfg["expert"] and "seeds" not in env_cfg["expert"]:
                 problems.append(f"{where}.expert: give the expert's seed (seed: 0) or its candidate seeds, tried in "
                                 f"order (seeds: [0, 1, 2])")
+            if "plateau_min_gain" in env_cfg["expert"] and "plateau_evaluations" not in env_cfg["expert"]:
+                problems.append(f"{where}.expert.plateau_min_gain is a part of the plateau rule: give "
+                                f"{where}.expert.plateau_evaluations too, or drop it")
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
                 problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")

@@ -289,6 +289,10 @@ properties:
                 plateau_evaluations:
                   description: stop a candidate seed after this many evaluations without a new best return (a plateau); absent, only max_steps stops it
                   $ref: "#/definitions/step_count"
+                plateau_min_gain:
+                  description: with plateau_evaluations, a new best counts as progress only if it beats the best that last counted by more than this fraction of the level (noise on a plateau makes tiny new bests); absent, 0
+                  type: number
+                  minimum: 0
                 levels:
                   description: target evaluation returns; an expert is the first evaluation at or above each
                   type: array

@@ -69,8 +69,10 @@ def train_expert(config: dict, env: str, level: str) -> dict:
     if len(seeds) == 1:  # one seed: what it reaches does not depend on where it would have been stopped
         return {**common, "seed": seeds[0]}
     # Candidates: which one's run is the expert depends on where each earlier one stops.
-    return {**common, "seeds": seeds, "max_steps": expert["max_steps"],
-            "plateau_evaluations": expert.get("plateau_evaluations")}
+    rule = {"seeds": seeds, "max_steps": expert["max_steps"], "plateau_evaluations": expert.get("plateau_evaluations")}
+    if "plateau_min_gain" in expert:  # (only when given: a built study without it keeps its experts)
+        rule["plateau_min_gain"] = expert["plateau_min_gain"]
+    return {**common, **rule}
 
 
 @_canonical
@@ -78,7 +80,8 @@ def expert_candidate(config: dict, env: str, level: str, seed: int) -> dict:
     """One candidate seed's run: what its resume state must match (its seed, not the list it is tried from;
     the plateau rule decides only where it stops, like max_steps)."""
     job = train_expert(config, env, level)
-    return {**{k: v for k, v in job.items() if k not in ("seeds", "max_steps", "plateau_evaluations")}, "seed": seed}
+    stop_rules = ("seeds", "max_steps", "plateau_evaluations", "plateau_min_gain")
+    return {**{k: v for k, v in job.items() if k not in stop_rules}, "seed": seed}
 
 
 @_canonical

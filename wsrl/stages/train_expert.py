@@ -5,7 +5,8 @@ first evaluation at or above L, and saves there the expert: actor, critic (with 
 optimiser state) and the replay buffer. Each level is its own job (the same run, stopped at
 its level), so adding a level trains only that level's expert and nothing built on the others
 changes. With candidate seeds (`expert.seeds`) a seed that stops short of the level (its budget
-`max_steps` spent, or `plateau_evaluations` evaluations without a new best) hands over to the
+`max_steps` spent, or `plateau_evaluations` evaluations without a new best more than
+`plateau_min_gain` · |level| above the last that counted) hands over to the
 next; the expert is the first candidate's run that reaches the level (deterministic for a given
 config; the seed used and how each candidate before it ended are in the expert's provenance).
 No candidate reaching it fails the stage, naming each one's best return and step. `max_steps`
@@ -74,30 +75,37 @@ class Candidate:
                 f"{self.best:.1f} at step {self.best_step}")
 
 
-def _progress(rows: list[dict], target: float, plateau: int | None, every: int, learning_from: int) -> dict:
+def _progress(rows: list[dict], target: float, plateau: int | None, every: int, learning_from: int,
+              min_gain: float = 0.0) -> dict:
     """What a candidate's evaluations so far say, read from its rows (the same for a fresh and a resumed run,
     whatever the plateau rule was when a state was saved): its best return and step, the first evaluation at
     or above the level, and the first at which `plateau` evaluations of the learning policy (from the end of
-    the uniform-random steps) passed without a new best."""
+    the uniform-random steps) passed without progress: a new best more than `min_gain` above the best that
+    last counted (min_gain 0: any new best)."""
     best, best_step, reached, plateau_at = -math.inf, 0, None, None
+    progress, progress_step = -math.inf, 0  # the best that last counted as progress, and its step
     for row in rows:
         if row["return_mean"] > best:
             best, best_step = row["return_mean"], row["step"]
+        if row["return_mean"] > progress + min_gain:
+            progress, progress_step = row["return_mean"], row["step"]
         if reached is None and row["return_mean"] >= target:
             reached = row
         if (plateau is not None and plateau_at is None and reached is None
-                and row["step"] - max(best_step, learning_from) >= plateau * every):
+                and row["step"] - max(progress_step, learning_from) >= plateau * every):
             plateau_at = row["step"]
     return {"best": best, "best_step": best_step, "reached": reached, "plateau_at": plateau_at}
 
 
 def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candidate, OffPolicyRun, object]:
     """One candidate seed's TD3 run toward the level: until an evaluation reaches it, the budget ends, or
-    (with expert.plateau_evaluations = N) N evaluations pass without a new best. Its resume state is its
+    (with expert.plateau_evaluations = N) N evaluations pass without progress (a new best more than
+    plateau_min_gain · |level| above the best that last counted). Its resume state is its
     own and stays after a stop, so a rerun (or a raised budget) continues it instead of training it again."""
     expert_cfg = config["envs"][env_id]["expert"]
     target, budget = grid.level_value(config, env_id, level), expert_cfg["max_steps"]
     plateau = expert_cfg.get("plateau_evaluations")
+    min_gain = expert_cfg.get("plateau_min_gain", 0.0) * abs(target)  # a fraction of the level, in return
     label = f"td3 {env_id} seed {seed} (expert {level})"
     run, spec = _from_scratch(config, env_id, seed, budget, label)
     identity = {"stage": "train-expert", "env": env_id, "level": level, "seed": seed}
@@ -110,7 +118,7 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
     run.resume = resume
 
     def progress() -> dict:
-        return _progress(run.rows, target, plateau, run.eval_every, config["td3"]["random_steps"])
+        return _progress(run.rows, target, plateau, run.eval_every, config["td3"]["random_steps"], min_gain)
 
     diverged = ""
     try:
@@ -147,7 +155,7 @@ def expert(config: dict, env_id: str, level: str) -> None:
     seeds, budget = grid.expert_seeds(config, env_id), config["envs"][env_id]["expert"]["max_steps"]
     plateau = config["envs"][env_id]["expert"].get("plateau_evaluations")
     print(f"TD3 from scratch on {env_id}, candidate seed(s) {seeds}, until an evaluation return of {level} (budget "
-          f"{budget} steps{'' if plateau is None else f', plateau after {plateau} evaluations without a new best'})",
+          f"{budget} steps{'' if plateau is None else f', plateau after {plateau} evaluations without progress'})",
           flush=True)
     tried = []
     for seed in seeds:
