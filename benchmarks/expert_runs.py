@@ -22,40 +22,57 @@ import yaml
 from wsrl import grid
 from wsrl.config import load_files, validate
 from wsrl.resume import RESUME_DIR
+from wsrl.stages.train_expert import _progress
 
 
 def _duration(seconds: float | None) -> str:
     if seconds is None:
         return "–"
+    if seconds < 60:
+        return f"{seconds:.0f} s"
     minutes = round(seconds / 60)
     return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{minutes} min"
 
 
-def _level_rows(workdir: Path, env: str, level: str, seeds: list[int]) -> list[dict]:
+def _level_rows(workdir: Path, config: dict, env: str, level: str) -> list[dict]:
     directory = workdir / grid.EXPERT_DIR.format(env=env, level=level)
     provenance = directory / "config.yaml"
     if provenance.exists():
-        tried = yaml.safe_load(provenance.read_text())["arguments"]["candidates"]
+        arguments = yaml.safe_load(provenance.read_text())["arguments"]
         curve = pd.read_parquet(directory / "curve.parquet")
+        if "candidates" not in arguments:  # written before candidate seeds existed: the one seed reached it
+            last = curve.iloc[-1]
+            return [{"seed": arguments["seed"], "outcome": "reached", "step": int(last["step"]),
+                     "best": float(curve["return_mean"].max()),
+                     "best_step": int(curve.loc[curve["return_mean"].idxmax(), "step"]),
+                     "wall": float(last["wall_seconds"])}]
         rows = []
-        for c in tried:
+        for c in arguments["candidates"]:
             wall = c.get("wall_seconds")
             if c["stopped"] == "reached" and wall is None:  # provenance written before it recorded the time
                 wall = float(curve.loc[curve["step"] == c["last_step"], "wall_seconds"].iloc[0])
             rows.append({"seed": c["seed"], "outcome": c["stopped"], "step": c["last_step"],
                          "best": c["best_return"], "best_step": c["best_step"], "wall": wall})
         return rows
+    # No expert yet: each candidate's kept state, read with the config's stop rules (a stopped one keeps it too).
+    expert = config["envs"][env]["expert"]
+    target = grid.level_value(config, env, level)
     rows = []
-    for seed in seeds:
+    for seed in grid.expert_seeds(config, env):
         state_path = directory / f"seed{seed}" / RESUME_DIR / "state.pt"
         if not state_path.exists():
             continue
         state = torch.load(state_path, map_location="cpu", weights_only=False)
-        evaluations = pd.DataFrame(state["rows"])
-        best = evaluations.loc[evaluations["return_mean"].idxmax()]
-        rows.append({"seed": seed, "outcome": "training (saved state)", "step": int(state["step"]),
-                     "best": float(best["return_mean"]), "best_step": int(best["step"]),
-                     "wall": float(state["wall_seconds"])})
+        now = _progress(state["rows"], target, expert.get("plateau_evaluations"), config["evaluation"]["every_steps"],
+                        config["td3"]["random_steps"], expert.get("plateau_min_gain", 0.0) * abs(target))
+        if now["stop"] is not None:
+            outcome, step, wall = "plateau", now["plateau_at"], now["stop"]["wall_seconds"]
+        elif state["step"] >= expert["max_steps"]:
+            outcome, step, wall = "budget", int(state["step"]), float(state["wall_seconds"])
+        else:
+            outcome, step, wall = "training (saved state)", int(state["step"]), float(state["wall_seconds"])
+        rows.append({"seed": seed, "outcome": outcome, "step": step, "best": now["best"],
+                     "best_step": now["best_step"], "wall": wall})
     return rows
 
 
@@ -66,7 +83,7 @@ def table(workdir: Path, config: dict) -> str:
         if env_cfg["expert"]["kind"] != "td3":
             continue
         for level in grid.levels(config, env):
-            rows = _level_rows(workdir, env, level, grid.expert_seeds(config, env))
+            rows = _level_rows(workdir, config, env, level)
             for row in rows or [{"seed": "–", "outcome": "not started", "step": None, "best": None,
                                  "best_step": None, "wall": None}]:
                 step = "–" if row["step"] is None else f"{row['step']:,}"

@@ -517,6 +517,10 @@ def test_the_plateau_rule_with_a_minimum_gain_is_not_held_off_by_noise():
     assert strict["plateau_at"] is None and (strict["best"], strict["best_step"]) == (386.0, 210_000)
     gained = _progress(rows, 2000, 30, 5_000, 25_000, min_gain=100)
     assert gained["plateau_at"] == 225_000 and (gained["best"], gained["best_step"]) == (386.0, 210_000)
+    # A state saved under a looser rule holds rows past this rule's stop: they are not read (a fresh run's outcome).
+    later = [{**row, "return_mean": 500.0} if row["step"] == 260_000 else row for row in rows]
+    resumed = _progress(later, 2000, 30, 5_000, 25_000, min_gain=100)
+    assert (resumed["plateau_at"], resumed["best"], resumed["stop"]["step"]) == (225_000, 386.0, 225_000)
     climbing = [{**row, "return_mean": 530.0} if row["step"] == 200_000 else row for row in rows]
     assert _progress(climbing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] is None  # 200K + 150K > 300K
 

@@ -15,7 +15,7 @@ import yaml
 
 from helpers import SMOKE_CONFIG, snakemake, study_copy
 from wsrl import config as study_config
-from wsrl import grid, minari_io
+from wsrl import grid, methods, minari_io
 from wsrl.envs import env_spec, make_env
 from wsrl.io import CheckpointError
 from wsrl.nets import Actor
@@ -147,6 +147,20 @@ def test_a_torchscript_actor_becomes_the_agents_actor_and_trains(tmp_path):
         agent.update(Batch(torch.randn(16, 17, generator=g), torch.rand(16, 6, generator=g) * 2 - 1,
                            torch.randn(16, generator=g), torch.randn(16, 17, generator=g), torch.ones(16)), True)
     assert any(not torch.equal(a, b) for a, b in zip(before, agent.actor.parameters()))
+    # A method that keeps a frozen π_β beside its actor freezes the same module (bc_q_penalty's distance D).
+    penalised = methods.get("bc_q_penalty").agent(spec, td3_config(batch_size=16, hidden_sizes=(32, 32)), "cpu", 0,
+                                                  alpha=0.1, options={})
+    penalised.adopt_actor(module)
+    obs = torch.randn(8, spec.obs_dim)
+    with torch.no_grad():
+        at_adoption = module(obs)
+        torch.testing.assert_close(penalised.behaviour(obs), at_adoption, rtol=0, atol=0)
+    for _ in range(2):
+        penalised.update(Batch(torch.randn(16, 17, generator=g), torch.rand(16, 6, generator=g) * 2 - 1,
+                               torch.randn(16, generator=g), torch.randn(16, 17, generator=g), torch.ones(16)), True)
+    with torch.no_grad():  # the actor learned, the frozen π_β did not
+        assert not torch.equal(penalised.actor(obs), at_adoption)
+        torch.testing.assert_close(penalised.behaviour(obs), at_adoption, rtol=0, atol=0)
     broken = torch.jit.script(Actor(spec.obs_dim, 3, [32, 32], spec.action_low[:3], spec.action_high[:3]))
     torch.jit.save(broken, str(path))
     with pytest.raises(CheckpointError, match=r"its actions have shape \(3,\), the env's 6"):

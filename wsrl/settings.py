@@ -70,7 +70,7 @@ def train_expert(config: dict, env: str, level: str) -> dict:
         return {**common, "seed": seeds[0]}
     # Candidates: which one's run is the expert depends on where each earlier one stops.
     rule = {"seeds": seeds, "max_steps": expert["max_steps"], "plateau_evaluations": expert.get("plateau_evaluations")}
-    if "plateau_min_gain" in expert:  # (only when given: a built study without it keeps its experts)
+    if expert.get("plateau_min_gain"):  # (only when not 0: a built study without it keeps its experts)
         rule["plateau_min_gain"] = expert["plateau_min_gain"]
     return {**common, **rule}
 

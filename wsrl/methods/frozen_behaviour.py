@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import copy
 
+import torch
+
 
 class FrozenBehaviour:
     fresh_actor = False  # True: the actor stays as initialised, π_β lives only in `behaviour`
@@ -29,3 +31,12 @@ class FrozenBehaviour:
         if not self.fresh_actor:
             super().load_actor(actor_state)
         self.behaviour.load_state_dict(actor_state)
+
+    def adopt_actor(self, module: torch.nn.Module) -> None:
+        """A user's TorchScript π_β: the actor (unless fresh) and, frozen, `behaviour`."""
+        if self.fresh_actor:
+            raise ValueError("this method learns a fresh policy beside π_β and needs π_β as a wsrl actor")
+        super().adopt_actor(module)
+        # A copy: the actor trains, π_β does not (no optimiser holds it; used under no_grad only: a ScriptModule's
+        # flags stay, as TD3's copied target's).
+        self.behaviour = copy.deepcopy(module).to(self.device)

@@ -81,20 +81,22 @@ def _progress(rows: list[dict], target: float, plateau: int | None, every: int, 
     whatever the plateau rule was when a state was saved): its best return and step, the first evaluation at
     or above the level, and the first at which `plateau` evaluations of the learning policy (from the end of
     the uniform-random steps) passed without progress: a new best more than `min_gain` above the best that
-    last counted (min_gain 0: any new best)."""
-    best, best_step, reached, plateau_at = -math.inf, 0, None, None
+    last counted (min_gain 0: any new best). Rows past that stop (a state saved under a looser rule) are not
+    read: the outcome is the one a fresh run under this rule has. `stop` is the row the run stops at."""
+    best, best_step, reached, plateau_at, stop = -math.inf, 0, None, None, None
     progress, progress_step = -math.inf, 0  # the best that last counted as progress, and its step
     for row in rows:
         if row["return_mean"] > best:
             best, best_step = row["return_mean"], row["step"]
         if row["return_mean"] > progress + min_gain:
             progress, progress_step = row["return_mean"], row["step"]
-        if reached is None and row["return_mean"] >= target:
-            reached = row
-        if (plateau is not None and plateau_at is None and reached is None
-                and row["step"] - max(progress_step, learning_from) >= plateau * every):
-            plateau_at = row["step"]
-    return {"best": best, "best_step": best_step, "reached": reached, "plateau_at": plateau_at}
+        if row["return_mean"] >= target:
+            reached = stop = row
+            break
+        if plateau is not None and row["step"] - max(progress_step, learning_from) >= plateau * every:
+            plateau_at, stop = row["step"], row
+            break
+    return {"best": best, "best_step": best_step, "reached": reached, "plateau_at": plateau_at, "stop": stop}
 
 
 def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candidate, OffPolicyRun, object]:
@@ -133,7 +135,7 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
         resume.save(run.resume_state(), run.buffer)
         resume.release()
     last = now["plateau_at"] if stopped == "plateau" else run.step
-    wall = now["reached"]["wall_seconds"] if now["reached"] is not None else run.rows[-1]["wall_seconds"]
+    wall = (now["stop"] or run.rows[-1])["wall_seconds"]
     outcome = Candidate(seed, now["reached"], now["best"], now["best_step"], stopped, last, wall, diverged)
     return outcome, run, spec
 
