@@ -521,6 +521,9 @@ def test_the_plateau_rule_with_a_minimum_gain_is_not_held_off_by_noise():
     later = [{**row, "return_mean": 500.0} if row["step"] == 260_000 else row for row in rows]
     resumed = _progress(later, 2000, 30, 5_000, 25_000, min_gain=100)
     assert (resumed["plateau_at"], resumed["best"], resumed["stop"]["step"]) == (225_000, 386.0, 225_000)
+    # The untrained policy's return (Ant stands still for ~1,000) is no bar: progress counts from the learner's.
+    standing = [{**row, "return_mean": 1000.0} if row["step"] <= 25_000 else row for row in rows]
+    assert _progress(standing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] == 225_000
     climbing = [{**row, "return_mean": 530.0} if row["step"] == 200_000 else row for row in rows]
     assert _progress(climbing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] is None  # 200K + 150K > 300K
 

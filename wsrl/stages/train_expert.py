@@ -81,14 +81,16 @@ def _progress(rows: list[dict], target: float, plateau: int | None, every: int, 
     whatever the plateau rule was when a state was saved): its best return and step, the first evaluation at
     or above the level, and the first at which `plateau` evaluations of the learning policy (from the end of
     the uniform-random steps) passed without progress: a new best more than `min_gain` above the best that
-    last counted (min_gain 0: any new best). Rows past that stop (a state saved under a looser rule) are not
-    read: the outcome is the one a fresh run under this rule has. `stop` is the row the run stops at."""
+    last counted (min_gain 0: any new best), among the learner's evaluations only (after `learning_from`: the
+    untrained policy's return, such as Ant's ~1,000 for standing still, is no bar to clear). Rows past that
+    stop (a state saved under a looser rule) are not read: the outcome is the one a fresh run under this rule
+    has. `stop` is the row the run stops at."""
     best, best_step, reached, plateau_at, stop = -math.inf, 0, None, None, None
     progress, progress_step = -math.inf, 0  # the best that last counted as progress, and its step
     for row in rows:
         if row["return_mean"] > best:
             best, best_step = row["return_mean"], row["step"]
-        if row["return_mean"] > progress + min_gain:
+        if row["step"] > learning_from and row["return_mean"] > progress + min_gain:
             progress, progress_step = row["return_mean"], row["step"]
         if row["return_mean"] >= target:
             reached = stop = row
