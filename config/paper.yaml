@@ -86,9 +86,10 @@ envs:
     expert: {kind: td3, seed: 0, levels: [4000, 10000], max_steps: 3000000}
     bc_steps: 5000
   Hopper-v5:
-    # TD3 seed 0 sits on a plateau near 300-386 from 75K steps on (README "Experts"): candidate seeds, tried in
-    # order, and a plateau rule that hands over after 30 evaluations (150K steps) without a gain of 5% of the
-    # level (100) over the last best that counted (noise on the plateau makes new bests of a few points).
+    # Measured (README "Runtimes"): seeds 0 and 1 sit on plateaus near 400 and are stopped at 195K and 245K
+    # steps; seed 2 reaches 2,000 at 250K. The plateau rule hands over after 30 evaluations (150K steps)
+    # without a gain of 5% of the level (100) over the last best that counted (noise on a plateau makes new
+    # bests of a few points).
     expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [2000],
              max_steps: 1000000}
   Humanoid-v5:
