@@ -521,9 +521,12 @@ def test_the_plateau_rule_with_a_minimum_gain_is_not_held_off_by_noise():
     later = [{**row, "return_mean": 500.0} if row["step"] == 260_000 else row for row in rows]
     resumed = _progress(later, 2000, 30, 5_000, 25_000, min_gain=100)
     assert (resumed["plateau_at"], resumed["best"], resumed["stop"]["step"]) == (225_000, 386.0, 225_000)
-    # The untrained policy's return (Ant stands still for ~1,000) is no bar: progress counts from the learner's.
+    # Below the untrained policy's return (Ant stands still for ~1,000) there is no plateau: the learner is
+    # climbing out of its first drop, and only the budget stops it; once past it, the count starts there.
     standing = [{**row, "return_mean": 1000.0} if row["step"] <= 25_000 else row for row in rows]
-    assert _progress(standing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] == 225_000
+    assert _progress(standing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] is None
+    past = [{**row, "return_mean": 1010.0} if row["step"] == 150_000 else row for row in standing]
+    assert _progress(past, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] == 300_000
     climbing = [{**row, "return_mean": 530.0} if row["step"] == 200_000 else row for row in rows]
     assert _progress(climbing, 2000, 30, 5_000, 25_000, min_gain=100)["plateau_at"] is None  # 200K + 150K > 300K
 
@@ -536,16 +539,18 @@ def test_a_plateau_gain_without_a_plateau_rule_is_refused(smoke):
 
 
 def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke, tmp_path):
-    """Seed 2 at smoke size never beats its first evaluation: with plateau_evaluations 5 (evaluations every 300
-    steps, counted from the end of the 1,000 uniform-random steps) it stops at step 2,700 of a 40,000-step
-    budget; a rerun continues its kept state and stops there again."""
-    config = _candidates_config(smoke, seeds=[2], level=1000, max_steps=40000, plateau=5)
+    """Seed 1 at smoke size beats its untrained policy (-1.4) at once, then makes no gain of 5% of the 1,000
+    level (50) over its last counted best: with plateau_evaluations 5 (evaluations every 300 steps) it stops
+    at step 5,700 of a 40,000-step budget, naming its best (37.9 at 4,500); a rerun continues its kept state
+    and stops there again."""
+    config = _candidates_config(smoke, seeds=[1], level=1000, max_steps=40000, plateau=5)
+    config["envs"]["HalfCheetah-v5"]["expert"]["plateau_min_gain"] = 0.05
     args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "1000")
     message = (r"level\(s\) \['1000'\] not reached within config.envs.HalfCheetah-v5.expert.max_steps = 40000 steps "
-               r"by candidate seed\(s\) \[2\] \(seed 2: stopped by a plateau at step 2700, best evaluation return "
-               r"-?\d+\.\d at step 0\); raise max_steps, raise plateau_evaluations")
+               r"by candidate seed\(s\) \[1\] \(seed 1: stopped by a plateau at step 5700, best evaluation return "
+               r"37\.9 at step 4500\); raise max_steps, raise plateau_evaluations")
     first = _wsrl(tmp_path, config, *args)
     assert first.returncode == 2 and re.search(message, first.stderr), first.stderr
     again = _wsrl(tmp_path, config, *args)
     assert again.returncode == 2 and re.search(message, again.stderr), again.stderr
-    assert "resuming from step 2700" in again.stdout
+    assert "resuming from step 5700" in again.stdout

@@ -81,21 +81,27 @@ def _progress(rows: list[dict], target: float, plateau: int | None, every: int, 
     whatever the plateau rule was when a state was saved): its best return and step, the first evaluation at
     or above the level, and the first at which `plateau` evaluations of the learning policy (from the end of
     the uniform-random steps) passed without progress: a new best more than `min_gain` above the best that
-    last counted (min_gain 0: any new best), among the learner's evaluations only (after `learning_from`: the
-    untrained policy's return, such as Ant's ~1,000 for standing still, is no bar to clear). Rows past that
-    stop (a state saved under a looser rule) are not read: the outcome is the one a fresh run under this rule
-    has. `stop` is the row the run stops at."""
+    last counted (min_gain 0: any new best). A plateau is judged only once the learner has beaten the
+    untrained policy (the best evaluation up to `learning_from`): below it the learner is still climbing out
+    of its first drop (Ant's untrained policy stands still for ~1,000; TD3 falls to 200-700 and climbs back
+    over 100Ks of steps), and only the budget stops it there. Rows past that stop (a state saved under a
+    looser rule) are not read: the outcome is the one a fresh run under this rule has. `stop` is the row
+    the run stops at."""
     best, best_step, reached, plateau_at, stop = -math.inf, 0, None, None, None
-    progress, progress_step = -math.inf, 0  # the best that last counted as progress, and its step
+    untrained = -math.inf  # the untrained policy's best evaluation (up to learning_from)
+    progress, progress_step = -math.inf, None  # the learner's best that last counted as progress, and its step
     for row in rows:
-        if row["return_mean"] > best:
-            best, best_step = row["return_mean"], row["step"]
-        if row["step"] > learning_from and row["return_mean"] > progress + min_gain:
-            progress, progress_step = row["return_mean"], row["step"]
-        if row["return_mean"] >= target:
+        episode_return = row["return_mean"]
+        if episode_return > best:
+            best, best_step = episode_return, row["step"]
+        if row["step"] <= learning_from:
+            untrained = max(untrained, episode_return)
+        elif episode_return > untrained and (progress_step is None or episode_return > progress + min_gain):
+            progress, progress_step = episode_return, row["step"]
+        if episode_return >= target:
             reached = stop = row
             break
-        if plateau is not None and row["step"] - max(progress_step, learning_from) >= plateau * every:
+        if plateau is not None and progress_step is not None and row["step"] - progress_step >= plateau * every:
             plateau_at, stop = row["step"], row
             break
     return {"best": best, "best_step": best_step, "reached": reached, "plateau_at": plateau_at, "stop": stop}
