@@ -96,8 +96,11 @@ envs:
     expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [2000],
              max_steps: 1000000}
   Ant-v5:
-    # The paper does not state Ant's level; 4000 follows Fig 1's "~4K reward expert".
-    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [4000],
+    # The paper does not state Ant's level; 4000 follows Fig 1's "~4K reward expert". Measured: seed 0's
+    # learner falls below the untrained policy's 983 and climbs back (3,740 at 525K, 3,906 at 635K) with
+    # evaluations of +-1,100-1,300 over 10 episodes; a 5% gain (200) stopped it at 675K, 98% of the level and
+    # still setting new bests, so Ant's gain is 2.5% (100).
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.025, levels: [4000],
              max_steps: 1000000}
   FetchPush-v4:
     expert: {kind: scripted}
