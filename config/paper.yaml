@@ -83,6 +83,8 @@ bc:
 
 envs:
   HalfCheetah-v5:
+    # Measured (README "Runtimes"): seed 0 reaches 4,000 at 80K steps and 10,000 at 1.835M (about +100 to
+    # +300 per 100K steps after 1.5M), so 10K needs most of the 3M budget.
     expert: {kind: td3, seed: 0, levels: [4000, 10000], max_steps: 3000000}
     bc_steps: 5000
   Hopper-v5:
