@@ -1,0 +1,162 @@
+# Every env the paper used (issue 31): Fig 1's degradation on Ant, HalfCheetah (4K and 10K experts),
+# Hopper and Humanoid, with CCL-PQD and TD3 from scratch beside it, plus the default study's FetchPush and
+# LunarLander entries. Every setting is the default config's (config/config.yaml) but the grid below; the
+# experts are config/paper.yaml's (candidate seeds, plateau rules, budgets), so they are the same runs.
+# `python -m wsrl check-config --config config/envs.yaml` prints its cost.
+device: cpu          # or cuda / cuda:N
+torch_threads: 1     # per job; parallelism comes from Snakemake jobs (-j)
+precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
+seeds: [0, 1, 2, 3, 4]  # every run's seeds (Fig 1's variants: 4, as the paper's)
+sources: [bc]        # behavioural policy: bc (cloned actor) and/or expert (the expert's actor)
+behaviour:            # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+  lander_demos:       # the paper's human-demonstration setting: imperfect demonstrations made here (a stand-in)
+    kind: dataset
+    env: LunarLanderContinuous-v3
+    dataset: wsrl/LunarLanderContinuous-v3/lander_demos-v0
+    make:             # wsrl/demonstrator.py: the heuristic pilot's noisy hand, lapses, corrective takeovers
+      demonstrator: lander_heuristic
+      episodes: 100
+      noise: 0.3
+      lapse_probability: 0.02
+      lapse_steps: 15
+      takeover_angle: 0.4
+      takeover_speed: 0.6
+      takeover_steps: 25
+      seed: 0
+
+phases:              # warm-start runs (README "The protocol")
+  collection_steps: 25000    # behavioural actor + exploration noise, no updates
+  critic_only_steps: 25000   # critic updates, actor frozen
+  total_steps: 125000        # policy updates from 50K on
+
+evaluation:
+  every_steps: 5000
+  episodes: 10
+
+divergence:          # a run's first non-finite loss or parameter (README "When things go wrong")
+  check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
+  on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
+
+resume:              # a long run saves its state, to continue after a kill (README "Running on a cluster")
+  every_steps: 5000    # and at once on SIGTERM; a save costs ~0.15% of a run (README "Running on a cluster")
+
+resources:           # what each job asks a scheduler for: the cost model of wsrl/resources.py, times
+  safety_factor: 2.0   # this factor (cluster nodes differ from the machine the model was measured on)
+  min_runtime_minutes: 5
+
+statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
+  confidence: 0.95
+  resamples: 2000      # bootstrap methods, and the resamples behind claim d's shares
+  method: student_t    # student_t (jackknife se; covers 93-97% at 5 seeds), or scipy's percentile, basic, BCa
+  seed: 0
+  min_seeds: 3         # fewer seeds: a finding is inconclusive
+
+metrics:             # definitions behind the tables (README "Metrics")
+  final_evaluations: 3   # final performance: mean of a run's last evaluations (the paper's "in the long run")
+
+findings:            # the thresholds of results/findings.md's rules (README "Statistics")
+  severe_drop: 0.25        # (a) "severe": a max drop of more than this fraction of |R_0|
+  most_of_the_drop: 0.5    # (b) "most of the drop": more than this fraction of WS-TD3's drop removed
+  not_reduced_margin: 0.25 # (e) "not significantly reduced": removes less than this fraction of the drop
+
+td3:                 # Fujimoto et al. 2018, README "The protocol"
+  hidden_sizes: [256, 256]
+  batch_size: 256
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  discount: 0.99
+  tau: 0.005
+  policy_noise: 0.2
+  noise_clip: 0.5
+  policy_delay: 2
+  exploration_noise: 0.1
+  buffer_size: 1000000
+  random_steps: 25000        # TD3 from scratch: uniform-random steps before updates
+
+sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py (base of ws_sac, ccl_pqd_sac)
+  batch_size: 256
+  actor_lr: 3.0e-4
+  critic_lr: 1.0e-3
+  temperature_lr: 1.0e-3
+  discount: 0.99
+  tau: 0.005
+  policy_frequency: 2        # every 2nd critic update: 2 actor and temperature steps
+  log_std_min: -5
+  log_std_max: 2
+  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
+  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+  scratch_initial_temperature: 1.0 # SAC from scratch (method sac): CleanRL's α = 1
+  scratch_random_steps: 5000  # SAC from scratch: CleanRL's learning_starts
+
+demonstrations:
+  episodes: 101
+  exploration_noise: 0.1
+
+bc:
+  lr: 3.0e-3
+  batch_size: 256
+  steps: 50000
+  seed: 0
+
+envs:
+  HalfCheetah-v5:
+    expert: {kind: td3, seed: 0, levels: [4000, 10000], max_steps: 3000000}
+    bc_steps: 5000
+    methods: [td3, ws_td3, ws_td3_q, ws_td3_qbuf, ccl_pqd]
+  Hopper-v5:
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [2000],
+             max_steps: 1000000}
+    methods: [td3, ws_td3, ws_td3_q, ws_td3_qbuf, ccl_pqd]
+  Humanoid-v5:
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.05, levels: [2000],
+             max_steps: 1000000}
+    methods: [td3, ws_td3, ws_td3_q, ws_td3_qbuf, ccl_pqd]
+  Ant-v5:
+    expert: {kind: td3, seeds: [0, 1, 2], plateau_evaluations: 30, plateau_min_gain: 0.025, levels: [4000],
+             max_steps: 1000000}
+    methods: [td3, ws_td3, ws_td3_q, ws_td3_qbuf, ccl_pqd]
+  FetchPush-v4:
+    expert: {kind: scripted}
+    demo_episodes: 1001
+    methods: [ws_td3, ccl_pqd, ppo_ws]
+  LunarLanderContinuous-v3:
+    expert: {kind: none}       # π_β: BC on the imperfect demonstrations of behaviour.lander_demos
+    sources: [lander_demos]
+    methods: [ws_td3, ccl_pqd, ppo_ws]
+
+diagnostics:                 # Figs 4-7, 9 on HalfCheetah 4K and 10K
+  envs: [HalfCheetah-v5]
+  seeds: [0, 1, 2, 3, 4]
+  noise_samples: 1000
+  percentile_states: 1000
+  histogram_states: 4
+  histogram_bins: 40
+  checkpoint_steps: [55000, 75000, 100000]
+
+methods:
+  td3: {}
+  ws_td3: {}
+  ws_td3_q:
+    seeds: [0, 1, 2, 3]      # Fig 1: 4 seeds
+  ws_td3_qbuf:
+    seeds: [0, 1, 2, 3]
+  ccl_pqd:                   # Table I's α: 1e-2 at 4K and 2K, 1e-4 at 10K; both on every panel
+    alphas: [1.0e-2, 1.0e-4]
+    measure_every: 500
+    noise_samples: 500
+    start_percentile: 0.5
+  ppo_ws:                    # the usual PPO settings for MuJoCo (CleanRL ppo_continuous_action)
+    seeds: [0, 1, 2, 3, 4]
+    rollout_steps: 2048
+    epochs: 10
+    minibatch_size: 64
+    clip: 0.2
+    gae_lambda: 0.95
+    discount: 0.99
+    lr: 3.0e-4
+    anneal_lr: true
+    clip_value_loss: false   # value targets V can fit (README "Methods": PPO)
+    value_coef: 0.5
+    entropy_coef: 0.0
+    max_grad_norm: 0.5
+    initial_std: 0.1         # σ in units of max_action: TD3's exploration noise (README "Methods": PPO)
