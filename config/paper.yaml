@@ -29,7 +29,7 @@ resources:           # what each job asks a scheduler for: the cost model of wsr
 
 statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
   confidence: 0.95
-  resamples: 2000      # bootstrap methods, and the resamples behind claim d's shares
+  resamples: 2000      # resamples of the seeds for the bootstrap methods
   method: student_t    # student_t (jackknife se; covers 93-97% at 5 seeds), or scipy's percentile, basic, BCa
   seed: 0
   min_seeds: 3         # fewer seeds: a finding is inconclusive

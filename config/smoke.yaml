@@ -43,7 +43,7 @@ resources:           # what each job asks a scheduler for: the cost model of wsr
 
 statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
   confidence: 0.95
-  resamples: 500       # bootstrap methods, and the resamples behind claim d's shares
+  resamples: 500       # resamples of the seeds for the bootstrap methods
   method: student_t    # student_t (jackknife se; covers 93-97% at 5 seeds), or scipy's percentile, basic, BCa
   seed: 0
   min_seeds: 2         # fewer seeds: a finding is inconclusive
@@ -100,7 +100,9 @@ envs:
     max_episode_steps: 100
     expert:
       kind: td3
-      seed: 0
+      # Candidates: seed 0 reaches 30 at 30K steps on the CPUs measured (README "Reproducibility"); another
+      # CPU trains another course, and a seed that misses a level within the budget hands over to the next.
+      seeds: [0, 1, 2]
       levels: [5, 30]
       max_steps: 40000
   FetchPush-v4:

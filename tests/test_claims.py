@@ -31,8 +31,23 @@ def group(method, alpha=math.nan, dip=0.0, final=100.0, noise=1.0, n=5, seed=0, 
 
 
 def findings_of(groups, percentiles=None, claims=tuple(CLAIMS), min_seeds=3):
-    found = panel_findings(groups, percentiles, THRESHOLDS, INTERVALS, min_seeds, 300, "test", claims)
-    return {(f.claim, f.group.label if f.group else "g", f.quantity.split(" vs")[0]): f for f in found}
+    """The lines (one test each) of `claims`, by (claim, group, quantity)."""
+    found = panel_findings(groups, percentiles, THRESHOLDS, INTERVALS, min_seeds, "test", claims)
+    return {(f.claim, f.group.label if f.group else "g", f.quantity.split(" vs")[0]): f for f in found
+            if f.scope == "line"}
+
+
+def claim_verdicts(groups, claims=tuple(CLAIMS), percentiles=None):
+    """The claim-level verdicts, by (claim, method of its group): per base for h, per baseline for i."""
+    found = panel_findings(groups, percentiles, THRESHOLDS, INTERVALS, 3, "test", claims)
+    verdicts = {}
+    for f in found:
+        if f.scope == "claim":
+            key = (f.claim, f.group.method if f.claim in ("h", "i") and f.expected == "claim" and
+                   "front" not in f.detail else "")
+            assert key not in verdicts, key
+            verdicts[key] = f
+    return verdicts
 
 
 def verdict(found, claim, label=None):
@@ -71,8 +86,9 @@ def test_claim_c_is_holm_corrected_over_its_alphas():
     assert strong.family == null.family == 2
     assert strong.verdict == SUPPORTED and null.verdict in (INCONCLUSIVE, CONTRADICTED)
     raw = strong.estimate.p_value(0, 0.0, ">")
-    other = null.estimate.p_value(0, 0.0, ">")
-    assert strong.p_value == pytest.approx(min(1.0, 2 * raw) if raw <= other else max(2 * other, raw))
+    # the α that runs exactly as WS-TD3 gives every pair a difference of 0: zero spread, no test (p 1 in Holm)
+    assert math.isnan(null.estimate.p_value(0, 0.0, ">")) and null.verdict == INCONCLUSIVE
+    assert strong.p_value == pytest.approx(min(1.0, 2 * raw))
     deeper = findings_of([ws, group("ccl_pqd", 0.01, dip=90)], claims=("c",))
     assert verdict(deeper, "c") == CONTRADICTED
 
@@ -110,9 +126,20 @@ def test_claim_d_supported_when_ccl_holds_the_front_and_others_plot_behind_it():
     groups = [group("ws_td3", dip=60, final=140), *_trade_off(12),
               group("ccl_pqd", 0.01, dip=2, final=150), group("ccl_pqd", 0.001, dip=1, final=145)]
     (f,) = [f for f in findings_of(groups, claims=("d",)).values() if f.claim == "d"]
-    # both CCL-PQD points are the whole front: P(2 of 2 random points of the 15 on it) = 1 / C(15, 2)
-    assert f.verdict == SUPPORTED and f.value == 1.0 and f.p_value == pytest.approx(1 / 105)
+    assert f.verdict == SUPPORTED and f.value == 1.0 and f.p_value < 0.025 and f.family == 2
     assert f.detail.startswith("2 of the front's 2 points are CCL-PQD (2 of 15 points are)")
+    assert "ccl_pqd α=0.01: p" in f.detail and "Holm over the 2 α" in f.detail
+
+
+def test_claim_d_is_not_supported_where_another_point_is_ccls_twin():
+    """Non-dominance must be shown against every point: a point that performs and drops exactly as CCL-PQD
+    (its seeds' noise aside) may dominate it, so the verdict is inconclusive whatever the other points."""
+    groups = [group("ws_td3", dip=60, final=140), *_trade_off(6), group("ccl_pqd", 0.01, dip=2, final=150),
+              group("bc_policy_penalty", 0.5, dip=2, final=150, seed=3)]
+    (f,) = [f for f in findings_of(groups, claims=("d",)).values() if f.claim == "d"]
+    assert f.verdict == INCONCLUSIVE and "weakest against bc_policy_penalty α=0.5" in f.detail
+    alone = [group("ws_td3", dip=60, final=140), *_trade_off(6), group("ccl_pqd", 0.01, dip=2, final=150)]
+    assert verdict(findings_of(alone, claims=("d",)), "d") == SUPPORTED
 
 
 def test_claim_d_contradicted_when_ccl_is_behind_the_front():
@@ -133,7 +160,7 @@ def test_claim_d_leaves_the_expert_critic_thin_and_diverged_groups_off_the_front
     for listed in ("ws_td3_q (starts from the expert's critic)", "bc_policy_penalty α=0.5 (1 seeds < 3)",
                    "perturbation α=0.1 (2 diverged)"):
         assert listed in f.detail
-    assert f.value == 1.0 and f.extra["on_front"] == 1.0  # CCL-PQD dominates ws_td3 and ppo_ws
+    assert f.value == 1.0 and f.verdict == SUPPORTED  # CCL-PQD dominates ws_td3 and ppo_ws
     assert off_the_front("ws_td3_qbuf", 5, 0, 3) and not off_the_front("ccl_pqd", 5, 0, 3)
 
 
@@ -203,21 +230,45 @@ def test_the_findings_stage_leaves_diverged_runs_out_and_says_so():
                                     rng.normal(0, 2, 5)]))
     table = findings(config, pd.concat(rows, ignore_index=True), None)
     assert table.dtypes.astype(str).to_dict() == FINDINGS
-    ppo = table[table["method"] == "ppo_ws"]
+    ppo = table[(table["method"] == "ppo_ws") & (table["scope"] == "line")]
     assert len(ppo) == 3 and (ppo["n_seeds"] == 4).all() and (ppo["n_diverged"] == 2).all()
     assert ppo["notes"].str.contains("2 diverged run").all()
-    assert table.set_index("claim").loc["a", "verdict"] == SUPPORTED
-    assert (table["interval_method"] == "student_t").all() and table["quote"].str.len().gt(20).all()
+    (f,) = table[(table["claim"] == "f") & (table["scope"] == "claim")].itertuples()  # the claim, from its lines
+    assert f.n_seeds == 4 and f.n_diverged == 2 and f.family == 2 and "less drop and lower final performance" in f.notes
+    claims = table[table["scope"] == "claim"].set_index("claim")
+    assert claims.loc["a", "verdict"] == SUPPORTED and table.groupby("claim")["scope"].first().eq("claim").all()
+    lines = table[table["scope"] == "line"]
+    assert (lines["interval_method"] == "student_t").all() and table["quote"].str.len().gt(20).all()
 
 
 # --- the rules as tests ------------------------------------------------------------------------------------------
 def test_with_no_effect_no_rule_says_supported_in_more_than_5_percent_of_studies():
-    """1,000 simulated studies of 5 seeds, each claim's hypothesis false at its boundary."""
-    shares = verdict_rules.supported_shares(5, 1000, "null", Intervals(0.95, "student_t", 2000, 0), resamples=100)
-    null_lines = {name: share for name, share in shares.items() if verdict_rules.is_null_line(name)}
-    claims = {name.split(":")[0].split(" ")[0] for name in null_lines}
+    """1,000 simulated studies of 5 seeds, each claim's hypothesis false at its boundary: no line and no claim-level
+    verdict says "supported" in more than 5% of them; claim i's 48 lines, every baseline alike CCL-PQD, say
+    "supported" anywhere, or "contradicted" anywhere, in at most 5% (its family: Holm on both sides); and the front
+    rule, each CCL-PQD α with a twin among the other points (dominated at the boundary), at most 5%."""
+    shares = verdict_rules.verdict_shares(5, 1000, "null", Intervals(0.95, "student_t", 2000, 0))
+    null = {name: share for name, share in shares.items() if verdict_rules.is_null_line(name)}
+    claims = {name.split(":")[0].split(" ")[0] for name in null}
     assert claims == {"a", "b1", "b2", "c", "d", "e", "f", "g", "h", "i"}
-    assert all(share <= 0.05 for share in null_lines.values()), null_lines
+    assert {name.split(":")[0] for name in null if " verdict" in name} == {
+        f"{c} verdict" for c in ("a", "b1", "b2", "c", "d", "e", "f", "g", "h", "i")}
+    assert all(supported <= 0.05 for supported, _ in null.values()), null
+    assert max(shares["i (any line)"]) <= 0.05, shares["i (any line)"]  # the family: any supported, any contradicted
+    assert shares["d verdict: ccl_pqd"][0] <= 0.05 and shares["i verdict: ccl_pqd (the front)"][0] <= 0.05
+
+
+def test_the_front_rule_has_power_at_the_halfcheetah_4k_sizes():
+    """The front's two geometries at the HalfCheetah 4K build's sizes (benchmarks/verdict_rules.py, scenario
+    hc4k), 500 studies of 5 seeds: with CCL-PQD at the least-drop end some α is shown on the front in at least
+    75% of them; with PPO there (the paper's Fig 12) the rule has less room (README "Statistics": ~25% at 5
+    seeds, ~85% at 10) but more than its level; and some CCL-PQD α drops less than IBRL and PEX at both their α
+    (about -3,000 against CCL-PQD's -331) in at least 70% of them, through the family's correction."""
+    shares = verdict_rules.verdict_shares(5, 500, "hc4k", Intervals(0.95, "student_t", 2000, 0))
+    assert shares["[CCL-PQD least drop] d verdict: ccl_pqd"][0] >= 0.75, shares
+    assert shares["[PPO least drop] d verdict: ccl_pqd"][0] > 0.1
+    for baseline in ("ibrl", "pex"):
+        assert shares[f"i verdict: {baseline}: max_drop"][0] >= 0.70, shares
 
 
 @pytest.mark.parametrize("precision", ["fp32", "bf16"])
@@ -236,8 +287,8 @@ def test_findings_of_a_bf16_study_say_they_are_not_the_papers_claims_tested(prec
 
 # --- h: the other bases degrade like TD3 ------------------------------------------------------------------------------
 def _h_lines(groups):
-    found = panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, 300, "test", ("a", "h"))
-    return [f for f in found if f.claim == "h"]
+    found = panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, "test", ("a", "h"))
+    return [f for f in found if f.claim == "h" and f.scope == "line"]
 
 
 def _verdicts(lines, method):
@@ -271,7 +322,8 @@ def test_claim_h_without_the_other_bases_has_no_lines():
 
 # --- i: CCL-PQD against today's baselines ----------------------------------------------------------------------
 def _i_lines(groups):
-    return [f for f in panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, 300, "test", ("i",)) if f.claim == "i"]
+    return [f for f in panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, "test", ("i",))
+            if f.claim == "i" and f.scope == "line"]
 
 
 def test_claim_i_pairs_ccl_pqd_with_each_baseline_on_drop_max_and_final_performance():
@@ -293,8 +345,9 @@ def test_claim_i_tests_the_front_with_todays_baselines_added_and_claim_d_without
     """A baseline that dominates CCL-PQD takes it off claim i's front; claim d, the paper's methods only,
     still has CCL-PQD on it and lists the baseline as left off."""
     groups = [group("ws_td3", dip=60, final=140), *_trade_off(6),
-              group("ccl_pqd", 0.01, dip=2, final=150), group("pex", 10.0, dip=0, final=200)]
-    found = panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, 300, "test", ("d", "i"))
+              group("ccl_pqd", 0.01, dip=8, final=150), group("pex", 10.0, dip=0, final=200)]
+    found = [f for f in panel_findings(groups, None, THRESHOLDS, INTERVALS, 3, "test", ("d", "i"))
+             if f.scope == "line"]
     (d,) = [f for f in found if f.claim == "d"]
     (front,) = [f for f in found if f.claim == "i" and f.expected == "front"]
     assert d.verdict != CONTRADICTED and d.value == 1.0 and "pex α=10 (after the paper: claim i)" in d.detail
@@ -303,3 +356,62 @@ def test_claim_i_tests_the_front_with_todays_baselines_added_and_claim_d_without
 
 def test_claim_i_without_todays_baselines_has_no_lines():
     assert _i_lines([group("ws_td3", dip=60), group("ccl_pqd", 0.01, dip=5)]) == []
+
+
+# --- across envs ----------------------------------------------------------------------------------------------------
+def test_iqm_and_probability_of_improvement_are_rlibles_on_its_documented_example():
+    """rliable's tests/rliable/metrics_test.py: scores [runs x tasks] x = [[1, 2], [2, 2], [1, 1], [2, 1]] and
+    y = [[1, 1], [2, 2], [3, 3]] have IQM 1.5 and 2, and P(X > Y) = 1/3."""
+    from wsrl.across_envs import iqm, probability_of_improvement
+
+    x, y = np.array([[1, 2], [2, 2], [1, 1], [2, 1]]), np.array([[1, 1], [2, 2], [3, 3]])
+    assert iqm(x) == 1.5 and iqm(y) == 2.0
+    assert probability_of_improvement(list(x.T), list(y.T)) == pytest.approx(1 / 3)
+    assert probability_of_improvement([np.array([1.0, 2.0])], [np.array([1.0, 2.0])]) == 0.5  # alike: 1/2
+
+
+def _across(panels, claims=None):
+    from wsrl.across_envs import across_envs_findings
+
+    found = across_envs_findings(panels, THRESHOLDS, INTERVALS)
+    return [f for f in found if claims is None or f.claim in claims]
+
+
+def _panels(make, scales=(100.0, 1000.0, 50.0)):
+    """Three panels of different scales: `make(scale, panel)` gives each panel's groups."""
+    return {(f"E{i}", "1", "bc"): make(scale, i) for i, scale in enumerate(scales)}
+
+
+def test_across_envs_a_and_c_read_every_panel_at_once_on_its_own_scale():
+    """WS-TD3 drops 60% of its start on every panel (of starts 50 to 1,000), CCL-PQD 5%: claim a is supported
+    across envs, and c for the α that runs on every panel; the lines name their panels."""
+    def make(scale, i):
+        return [group("ws_td3", dip=0.6 * scale, final=1.2 * scale, noise=0.01 * scale, start=scale, seed=i),
+                group("ccl_pqd", 0.01, dip=0.05 * scale, final=1.1 * scale, noise=0.01 * scale, start=scale, seed=i)]
+
+    found = _across(_panels(make))
+    a = [f for f in found if f.claim == "a" and f.scope == "line"][0]
+    assert a.verdict == SUPPORTED and a.estimate.point[0] == pytest.approx(-0.6, abs=0.02)
+    assert a.detail.startswith("3 panels: E0 1 bc, E1 1 bc, E2 1 bc")
+    c = [f for f in found if f.claim == "c" and f.scope == "line"][0]
+    assert c.verdict == SUPPORTED and c.estimate.point[0] == pytest.approx(0.55, abs=0.02)
+    verdicts = {f.claim: f.verdict for f in found if f.scope == "claim"}
+    assert verdicts == {"a": SUPPORTED, "c": SUPPORTED}
+
+
+def test_across_envs_needs_two_panels_and_claim_i_is_one_family():
+    """One panel gives no across-envs line; claim i's lines across envs are one family, Holm on both sides, and
+    its verdict per baseline follows its metrics (IBRL drops deeper than CCL-PQD and ends higher)."""
+    def make(scale, i):
+        return [group("ws_td3", dip=0.6 * scale, noise=0.01 * scale, start=scale, final=scale, seed=i),
+                group("ccl_pqd", 0.01, dip=0.05 * scale, final=1.0 * scale, noise=0.01 * scale, start=scale, seed=i),
+                group("ibrl", 10.0, dip=0.5 * scale, final=1.3 * scale, noise=0.01 * scale, start=scale, seed=i)]
+
+    assert _across(_panels(make, scales=(100.0,))) == []
+    found = _across(_panels(make), claims=("i",))
+    lines = [f for f in found if f.scope == "line"]
+    assert len(lines) == 3 and all(f.family == 3 for f in lines)
+    by = {f.extra["metric"]: f.verdict for f in lines}
+    assert by == {"max_drop": SUPPORTED, "max_performance": CONTRADICTED, "final_performance": CONTRADICTED}
+    (verdict,) = [f for f in found if f.scope == "claim"]
+    assert verdict.extra["subject"] == "ibrl" and verdict.verdict == CONTRADICTED

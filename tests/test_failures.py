@@ -115,6 +115,7 @@ def test_an_expert_that_diverges_says_so(smoke, tmp_path):
     config = copy.deepcopy(smoke)
     config["td3"]["critic_lr"] = 1e30
     config["envs"] = {"HalfCheetah-v5": config["envs"]["HalfCheetah-v5"]}
+    config["envs"]["HalfCheetah-v5"]["expert"]["seeds"] = [0]  # one candidate: its divergence is the failure
     config["diagnostics"]["envs"] = []
     result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--level", "5")
     assert result.returncode == 2
@@ -467,7 +468,7 @@ def _candidates_config(smoke: dict, seeds: list[int], level: float, max_steps: i
     config = copy.deepcopy(smoke)
     config["envs"] = {"HalfCheetah-v5": {**config["envs"]["HalfCheetah-v5"], "methods": ["ws_td3"]}}
     expert = config["envs"]["HalfCheetah-v5"]["expert"]
-    expert.pop("seed")
+    expert.pop("seed", None)
     expert.update(seeds=seeds, levels=[level], max_steps=max_steps)
     if plateau is not None:
         expert["plateau_evaluations"] = plateau
@@ -475,31 +476,59 @@ def _candidates_config(smoke: dict, seeds: list[int], level: float, max_steps: i
     return config
 
 
+def _candidate_rows(workdir: Path, level: str, seed: int) -> list[dict]:
+    """The evaluations a stopped candidate's kept state holds: the run's own numbers, on any machine."""
+    state = load_torch(workdir / grid.expert_candidate_dir("HalfCheetah-v5", level, seed) / ".resume" / "state.pt")
+    return state["rows"]
+
+
 def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
-    """Smoke size: seed 0 stays below 10 within 6,000 steps (its best by 8,000 is 5.2), seed 1 passes 10: the
-    expert is seed 1's run, its provenance says why seed 0 was passed over, and no candidate's state is left."""
-    config = _candidates_config(smoke, seeds=[0, 1], level=10, max_steps=6000)
-    result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--level", "10")
+    """Constructed to hold on any CPU: within a budget of at most td3.random_steps no update happens, so every
+    evaluation of a candidate is its untrained policy's return. A first try at a level no run reaches gives each
+    seed's; the level half way between them is one the lower seed cannot reach and the higher one passes at step 0.
+    The expert is then the second candidate's run, its provenance says why the first was passed over, and no
+    candidate's state is left."""
+    budget = 2 * smoke["evaluation"]["every_steps"]
+    assert budget <= smoke["td3"]["random_steps"]  # no update within the budget: the construction's premise
+    probe = _candidates_config(smoke, seeds=[0, 1], level=100_000, max_steps=budget)
+    assert _wsrl(tmp_path, probe, "train-expert", "--env", "HalfCheetah-v5", "--level", "100000").returncode == 2
+    untrained = {}
+    for seed in (0, 1):
+        rows = _candidate_rows(tmp_path, "100000", seed)
+        assert len({row["return_mean"] for row in rows}) == 1 and rows[-1]["step"] == budget  # the same policy
+        untrained[seed] = rows[0]["return_mean"]
+    low, high = sorted(untrained, key=untrained.get)
+    assert untrained[high] - untrained[low] > 0.2, untrained  # two seeds' untrained policies differ
+    level = round((untrained[low] + untrained[high]) / 2, 1)
+    tag = grid.format_number(level)
+    workdir = tmp_path / "candidates"
+    workdir.mkdir()
+    config = _candidates_config(smoke, seeds=[low, high], level=level, max_steps=budget)
+    result = _wsrl(workdir, config, "train-expert", "--env", "HalfCheetah-v5", "--level", tag)
     assert result.returncode == 0, result.stderr
-    assert re.search(r"seed 0: stopped by the budget at step 6000, best evaluation return -?\d+\.\d at step \d+; "
-                     r"trying the next candidate", result.stdout), result.stdout[-2000:]
-    assert "reached level 10 with seed 1" in result.stdout
-    snapshot = torch.load(tmp_path / grid.snapshot_path("HalfCheetah-v5", "10"), weights_only=False)
-    assert snapshot["seed"] == 1 and snapshot["return_mean"] >= 10
-    recorded = yaml.safe_load((tmp_path / grid.recorded_config(grid.EXPERT_DIR.format(env="HalfCheetah-v5",
-                                                                                       level="10"))).read_text())
-    assert recorded["arguments"]["seed"] == 1
-    assert [(c["seed"], c["stopped"]) for c in recorded["arguments"]["candidates"]] == [(0, "budget"), (1, "reached")]
-    curve = pd.read_parquet(tmp_path / grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="10"))
-    assert (curve["seed"] == 1).all() and curve["step"].iloc[-1] == snapshot["step"]
+    assert (f"seed {low}: stopped by the budget at step {budget}, best evaluation return {untrained[low]:.1f} at "
+            f"step 0; trying the next candidate") in result.stdout, result.stdout[-2000:]
+    assert f"reached level {tag} with seed {high} at step 0" in result.stdout
+    snapshot = torch.load(workdir / grid.snapshot_path("HalfCheetah-v5", tag), weights_only=False)
+    assert snapshot["seed"] == high and snapshot["return_mean"] == untrained[high] >= level
+    # saved where it reached the level, before any step: the agent as it was and an empty buffer
+    buffer = torch.load(workdir / grid.snapshot_buffer_path("HalfCheetah-v5", tag), weights_only=False)
+    assert snapshot["step"] == 0 and buffer["rows"].shape[0] == 0
+    recorded = yaml.safe_load((workdir / grid.recorded_config(grid.EXPERT_DIR.format(env="HalfCheetah-v5",
+                                                                                     level=tag))).read_text())
+    assert recorded["arguments"]["seed"] == high
+    assert [(c["seed"], c["stopped"]) for c in recorded["arguments"]["candidates"]] == [(low, "budget"),
+                                                                                        (high, "reached")]
+    curve = pd.read_parquet(workdir / grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level=tag))
+    assert (curve["seed"] == high).all() and curve["step"].iloc[-1] == snapshot["step"] == 0
     passed_over, used = recorded["arguments"]["candidates"]  # each candidate's training time is on record
     assert passed_over["wall_seconds"] > 0 and used["wall_seconds"] == curve["wall_seconds"].iloc[-1]
-    report = subprocess.run([sys.executable, str(REPO / "benchmarks" / "expert_runs.py"), "--workdir", str(tmp_path),
-                             "--config", str(tmp_path / "config-under-test.yaml")],
+    report = subprocess.run([sys.executable, str(REPO / "benchmarks" / "expert_runs.py"), "--workdir", str(workdir),
+                             "--config", str(workdir / "config-under-test.yaml")],
                             capture_output=True, text=True, check=True).stdout  # README "Runtimes"' table
-    assert re.search(r"\| HalfCheetah-v5 \| 10 \| 0 \| budget \| 6,000 \| .* \|\n"
-                     r"\| HalfCheetah-v5 \| 10 \| 1 \| reached \| ", report), report
-    assert not any((tmp_path / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="10")).glob("seed*"))
+    assert re.search(rf"\| HalfCheetah-v5 \| {re.escape(tag)} \| {low} \| budget \| {budget:,} \| .* \|\n"
+                     rf"\| HalfCheetah-v5 \| {re.escape(tag)} \| {high} \| reached \| 0 \| ", report), report
+    assert not any((workdir / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level=tag)).glob("seed*"))
 
 
 def test_the_plateau_rule_with_a_minimum_gain_is_not_held_off_by_noise():
@@ -539,18 +568,39 @@ def test_a_plateau_gain_without_a_plateau_rule_is_refused(smoke):
 
 
 def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke, tmp_path):
-    """Seed 1 at smoke size beats its untrained policy (-1.4) at once, then makes no gain of 5% of the 1,000
-    level (50) over its last counted best: with plateau_evaluations 5 (evaluations every 300 steps) it stops
-    at step 5,700 of a 40,000-step budget, naming its best (37.9 at 4,500); a rerun continues its kept state
-    and stops there again."""
-    config = _candidates_config(smoke, seeds=[1], level=1000, max_steps=40000, plateau=5)
+    """A plateau that must fire, on any CPU: with the level out of reach at smoke size (100,000) and a minimum gain
+    of 5% of it (5,000), the learner's first evaluation above its untrained policy's return is the last progress,
+    so with plateau_evaluations 5 the candidate stops five evaluations after it, wherever training takes it. The
+    step, best return and best step of the message are the run's own, read from its kept state; a rerun continues
+    that state and stops there again."""
+    plateau, every = 5, smoke["evaluation"]["every_steps"]
+    config = _candidates_config(smoke, seeds=[1], level=100_000, max_steps=40000, plateau=plateau)
     config["envs"]["HalfCheetah-v5"]["expert"]["plateau_min_gain"] = 0.05
-    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "1000")
-    message = (r"level\(s\) \['1000'\] not reached within config.envs.HalfCheetah-v5.expert.max_steps = 40000 steps "
-               r"by candidate seed\(s\) \[1\] \(seed 1: stopped by a plateau at step 5700, best evaluation return "
-               r"37\.9 at step 4500\); raise max_steps, raise plateau_evaluations")
+    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "100000")
     first = _wsrl(tmp_path, config, *args)
-    assert first.returncode == 2 and re.search(message, first.stderr), first.stderr
+    assert first.returncode == 2, first.stderr
+    rows = _candidate_rows(tmp_path, "100000", 1)
+    untrained = max(row["return_mean"] for row in rows if row["step"] <= smoke["td3"]["random_steps"])
+    beaten = next(row["step"] for row in rows if row["step"] > smoke["td3"]["random_steps"]
+                  and row["return_mean"] > untrained)
+    stop = beaten + plateau * every
+    assert rows[-1]["step"] == stop < 40000  # no evaluation past the stop
+    best = max(rows, key=lambda row: row["return_mean"])  # (max takes the first of equal returns)
+    best_return = re.escape(f"{best['return_mean']:.1f}")
+    message = (rf"level\(s\) \['100000'\] not reached within config.envs.HalfCheetah-v5.expert.max_steps = 40000 "
+               rf"steps by candidate seed\(s\) \[1\] \(seed 1: stopped by a plateau at step {stop}, best evaluation "
+               rf"return {best_return} at step {best['step']}\); raise max_steps, raise plateau_evaluations")
+    assert re.search(message, first.stderr), first.stderr
     again = _wsrl(tmp_path, config, *args)
     assert again.returncode == 2 and re.search(message, again.stderr), again.stderr
-    assert "resuming from step 5700" in again.stdout
+    assert f"resuming from step {stop}" in again.stdout
+
+
+def test_collecting_diagnostics_of_an_empty_diagnostics_list_names_the_setting(smoke, tmp_path):
+    """`snakemake --until diagnostics_tables` with `diagnostics: {envs: []}` ended in pandas' "No objects to
+    concatenate" traceback."""
+    config = copy.deepcopy(smoke)
+    config["diagnostics"]["envs"] = []
+    result = _wsrl(tmp_path, config, "diagnostics-tables")
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert "no run to diagnose: config.diagnostics.envs (or .seeds) is empty" in result.stderr

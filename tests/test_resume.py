@@ -23,7 +23,6 @@ from wsrl import grid
 from wsrl.io import content_digest, load_torch, save_text
 from wsrl.resume import RESUME_DIR
 
-pytestmark = pytest.mark.study
 PREEMPTED_EXIT = 3
 
 
@@ -113,20 +112,21 @@ def _warmstart_args(key: grid.RunKey) -> tuple[str, ...]:
 
 @pytest.fixture(scope="module")
 def references(smoke_study, smoke_config, tmp_path_factory):
-    """Uninterrupted runs, built once: the warm starts, a longer pretraining, an expert run."""
+    """Uninterrupted runs, built once: the warm starts, a longer pretraining, a longer run."""
     config = copy.deepcopy(smoke_config)
     config["resume"]["every_steps"] = 100
     built = {}
 
-    def build(name: str, run_config: dict, args: tuple[str, ...], copied=("runs",), unlink=()):
+    def build(name: str, run_config: dict, args: tuple[str, ...], copied=("runs",), unlink=(), first=()):
         if name not in built:
             workdir = tmp_path_factory.mktemp(f"reference-{name}")
             if copied is not None:
                 study_copy(smoke_study, workdir, *copied)
             for link in unlink:
                 (workdir / "data" / link).unlink()
-            code, _, err = _finish(_stage(workdir, run_config, *args))
-            assert code == 0, err
+            for stage in (*first, args):
+                code, _, err = _finish(_stage(workdir, run_config, *stage))
+                assert code == 0, err
             built[name] = workdir
         return built[name]
 
@@ -137,18 +137,30 @@ def references(smoke_study, smoke_config, tmp_path_factory):
                                         ("ppo_ws", signal.SIGKILL), ("ppo_ws", signal.SIGTERM),
                                         ("jsrl", signal.SIGKILL)],
                          ids=["ccl_pqd-kill-9", "ccl_pqd-sigterm", "ppo_ws-kill-9", "ppo_ws-sigterm", "jsrl-kill-9"])
+@pytest.mark.study
 def test_a_killed_warm_start_run_resumes_bit_identical(smoke_study, references, tmp_path, how, method):
     """JSRL's curriculum stage, best return and step of the episode are part of the state: it is killed after
-    its curriculum's first move (the evaluation at step 1,500 of the smoke study; from the fork at 1,200, saves
-    every 70 steps: the 5th-7th), mid-episode (100-step episodes), where a step of the episode restored as 0
-    would let the guide act past h."""
+    its curriculum's first move, mid-episode (100-step episodes), where a step of the episode restored as 0
+    would let the guide act past h. A tolerance of 10^6 moves the curriculum on at every evaluation of the
+    policy phase whatever the returns (R >= best - 10^6 |best|), so the first move is the evaluation at step
+    1,500 on any machine (from the fork at 1,200, saves every 70 steps: the kill comes at the 5th-7th); that
+    tolerance has its own pretraining, built first."""
     config, build = references
+    copied, first = ("runs",), ()
     if method == "jsrl":
-        config = {**config, "resume": {**config["resume"], "every_steps": 70}}
+        config = copy.deepcopy(config)
+        config["resume"]["every_steps"] = 70
+        config["methods"]["jsrl"]["alphas"] = [1e6]
+        copied = ("runs", "pretrain")
     key = next(k for k in grid.warmstart_runs(config) if k.method == method and k.env == "HalfCheetah-v5")
     args = _warmstart_args(key)
-    reference = build(method, config, args)
-    resumed = study_copy(smoke_study, tmp_path / "resumed", "runs")
+    if method == "jsrl":
+        first = (("pretrain", "--env", key.env, "--level", key.level, "--source", key.source, "--pretrain",
+                  key.pretrain, "--seed", str(key.seed)),)
+    reference = build(method, config, args, copied=copied, first=first)
+    resumed = study_copy(smoke_study, tmp_path / "resumed", *copied)
+    for stage in first:
+        assert _finish(_stage(resumed, config, *stage))[0] == 0
     seed = {"ccl_pqd": 1, "ppo_ws": 2, "jsrl": 3}[method]
     _interrupt(resumed, config, args, resumed / key.directory / RESUME_DIR, how, seed=seed,
                saves=(5, 8) if method == "jsrl" else (1, 4))
@@ -156,6 +168,7 @@ def test_a_killed_warm_start_run_resumes_bit_identical(smoke_study, references, 
     _no_temporaries(resumed / key.directory)
 
 
+@pytest.mark.study
 @pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
 def test_a_killed_pretraining_resumes_bit_identical(smoke_study, references, tmp_path, how):
     config, build = references
@@ -189,12 +202,23 @@ def _expert_files(level: str) -> list[Path]:
     return [Path(grid.snapshot_path("HalfCheetah-v5", level)), Path(grid.snapshot_buffer_path("HalfCheetah-v5", level))]
 
 
+EXPERT_ARGS = ("train-expert", "--env", "HalfCheetah-v5", "--level", "5")
+
+
+@pytest.fixture(scope="module")
+def expert_reference(smoke_config, tmp_path_factory) -> tuple[dict, Path]:
+    """An uninterrupted expert run to level 5 of the smoke config (no smoke study needed), built once."""
+    config = _expert_config(smoke_config)  # the shipped budget, 40,000
+    workdir = tmp_path_factory.mktemp("reference-expert")
+    code, _, err = _finish(_stage(workdir, config, *EXPERT_ARGS))
+    assert code == 0, err
+    return config, workdir
+
+
 @pytest.mark.parametrize("how", [signal.SIGKILL, signal.SIGTERM], ids=["kill-9", "sigterm"])
-def test_a_killed_expert_run_resumes_bit_identical(references, tmp_path, how):
-    config, build = references
-    config = _expert_config(config)
-    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "5")
-    reference = build("expert", config, args, copied=None)
+def test_a_killed_expert_run_resumes_bit_identical(expert_reference, tmp_path, how):
+    config, reference = expert_reference
+    args = EXPERT_ARGS
     resumed = tmp_path / "resumed"
     resumed.mkdir()
     directory = Path(grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="5"))
@@ -221,6 +245,7 @@ def _ws_td3_key(config: dict, seed: int = 0) -> grid.RunKey:
                 and k.seed == seed)
 
 
+@pytest.mark.study
 def test_a_resume_state_of_other_settings_is_discarded_not_continued(smoke_study, fast_resume, tmp_path):
     key = _ws_td3_key(fast_resume)
     workdir = study_copy(smoke_study, tmp_path / "run", "runs")
@@ -233,6 +258,7 @@ def test_a_resume_state_of_other_settings_is_discarded_not_continued(smoke_study
     assert "discarding the resume state" in out and "checkpoint_steps" in out and "resuming from step" not in out
 
 
+@pytest.mark.study
 def test_a_resume_state_of_another_seed_is_discarded(smoke_study, fast_resume, tmp_path):
     """Another seed's .resume/ copied into a run's directory: not taken (it was, and gave a hybrid curve)."""
     mine, other = _ws_td3_key(fast_resume, 0), _ws_td3_key(fast_resume, 1)
@@ -245,6 +271,7 @@ def test_a_resume_state_of_another_seed_is_discarded(smoke_study, fast_resume, t
     pd.testing.assert_frame_equal(_curve(workdir / mine.curve), _curve(smoke_study / mine.curve))
 
 
+@pytest.mark.study
 def test_a_longer_run_continues_a_shorter_runs_state(smoke_study, fast_resume, references, tmp_path):
     """total_steps raised after a kill: the TD3-loop run continues, to the same numbers as a run of the longer
     length from the start."""
@@ -261,24 +288,28 @@ def test_a_longer_run_continues_a_shorter_runs_state(smoke_study, fast_resume, r
     _compare_run(reference, workdir, key, longer["diagnostics"]["checkpoint_steps"])
 
 
-def test_raising_an_experts_budget_continues_its_state(references, tmp_path):
+def test_raising_an_experts_budget_continues_its_state(expert_reference, tmp_path):
     """README's remedy for an unreachable level (raise max_steps) continues the saved run: same expert as a run
     with the larger budget from the start."""
-    config, build = references
-    # level 5 is reached at step 7,200 in the smoke config: not within 3,000 steps
-    short, long = _expert_config(config, max_steps=3000), _expert_config(config, max_steps=8000)
-    args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "5")
-    reference = build("expert", _expert_config(config), args, copied=None)  # the shipped budget, 40,000
+    shipped, reference = expert_reference
+    args = EXPERT_ARGS
+    # The budgets come from where the reference reached the level on this machine: one evaluation short of it
+    # (no evaluation before it is at the level), then exactly it.
+    reached = load_torch(reference / grid.snapshot_path("HalfCheetah-v5", "5"))["step"]
+    budget = reached - shipped["evaluation"]["every_steps"]
+    assert budget > shipped["resume"]["every_steps"], reached  # a state is saved before the short budget ends
+    short, long = _expert_config(shipped, max_steps=budget), _expert_config(shipped, max_steps=reached)
     workdir = tmp_path / "run"
     workdir.mkdir()
     code, _, err = _finish(_stage(workdir, short, *args))
-    assert code == 2 and "not reached within config.envs.HalfCheetah-v5.expert.max_steps = 3000" in err, err
+    assert code == 2 and f"not reached within config.envs.HalfCheetah-v5.expert.max_steps = {budget} " in err, err
     code, out, err = _finish(_stage(workdir, long, *args))
     assert code == 0 and "resuming from step" in out, err
     for path in _expert_files("5"):
         assert _content(workdir / path) == _content(reference / path), path
 
 
+@pytest.mark.study
 def test_a_run_killed_then_rebuilt_from_another_bc_actor_starts_over(smoke_study, smoke_config, tmp_path):
     """The issue's probe: kill -9 a warm start after some saves, change bc.steps, rebuild BC and the pretraining
     (as Snakemake does), rerun the warm start: it must not continue the old state (it did: its curve matched
@@ -323,6 +354,7 @@ def _interrupt_only(workdir: Path, config: dict, args: tuple[str, ...], resume_d
     process.communicate()
 
 
+@pytest.mark.study
 def test_a_live_process_keeps_its_resume_state(smoke_study, fast_resume, tmp_path):
     key = _ws_td3_key(fast_resume)
     workdir = study_copy(smoke_study, tmp_path / "run", "runs")
@@ -339,6 +371,7 @@ def test_a_live_process_keeps_its_resume_state(smoke_study, fast_resume, tmp_pat
     assert code == 2 and f"held by a live process (PID {first.pid} on this host)" in err, err
 
 
+@pytest.mark.study
 @pytest.mark.parametrize("damage", ["state", "chunk"])
 def test_a_broken_resume_state_says_what_works(smoke_study, fast_resume, tmp_path, damage):
     key = _ws_td3_key(fast_resume)

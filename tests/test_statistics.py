@@ -190,12 +190,15 @@ def test_the_default_intervals_cover_93_to_97_percent_at_5_seeds():
     from wsrl import config as study_config
 
     method = study_config.load([REPO / "config" / "config.yaml"])["statistics"]["method"]
-    measured = interval_coverage.coverage(interval_coverage.intervals_of(method), 5, 1000, "normal")
+    measured = interval_coverage.coverage(interval_coverage.intervals_of(method), 5, 1000, "normal", "sharp")
     assert all(0.93 <= c <= 0.97 for c in measured), dict(zip(interval_coverage.QUANTITIES, measured))
-    table = {r["quantity"]: float(r["coverage"]) for r in csv.DictReader(
-        resources.files("wsrl").joinpath("interval_coverage.csv").read_text().splitlines())
-        if r["method"] == method and r["variant"] == "normal" and r["seeds"] == "5"}
+    rows = list(csv.DictReader(resources.files("wsrl").joinpath("interval_coverage.csv").read_text().splitlines()))
+    table = {r["quantity"]: float(r["coverage"]) for r in rows
+             if (r["method"], r["model"], r["shape"], r["seeds"]) == (method, "normal", "sharp", "5")}
     assert [table[q] for q in interval_coverage.QUANTITIES] == pytest.approx(measured.tolist(), abs=5e-5)
+    # every noise model and curve shape is measured for the default method at the seed counts findings quote
+    assert {(r["model"], r["shape"]) for r in rows if r["method"] == method and r["seeds"] == "3"} == {
+        (m, s) for m in interval_coverage.MODELS for s in interval_coverage.SHAPES}
 
 
 def test_bootstrap_intervals_cover_the_true_value_in_about_95_percent_of_studies_of_100_seeds():
@@ -277,3 +280,16 @@ def test_a_comparison_with_no_pairs_is_a_typed_row_without_warnings():
         table = compare(pd.concat([reference, mine]), "ws_td3", 5000, STUDENT_T)
     assert (table["n_pairs"] == 0).all() and (table["n_diverged"] == 2).all()
     assert table["mean_difference"].isna().all() and table["prob_improvement"].isna().all()
+
+
+@pytest.mark.parametrize("intervals", [STUDENT_T, BOOTSTRAP], ids=["student_t", "bootstrap"])
+def test_seeds_that_agree_give_no_test_not_certainty(intervals):
+    """Two seeds that happen to give the same value (the smoke study's FetchPush claim a read "contradicted"
+    from an interval [0, 0]): zero spread is no evidence of a small one, so neither side's test rejects."""
+    x = np.array([0.0, 0.0])
+    e = intervals.estimate(2, lambda index: np.stack([x[index].mean(axis=-1)]), "agree")
+    assert e.no_spread(0) and e.low[0] == e.high[0] == 0.0
+    assert math.isnan(e.p_value(0, -0.25, "<")) and math.isnan(e.p_value(0, -0.25, ">"))
+    spread = np.array([0.0, 1.0, 2.0])
+    e = intervals.estimate(3, lambda index: np.stack([spread[index].mean(axis=-1)]), "spread")
+    assert not e.no_spread(0) and math.isfinite(e.p_value(0, -0.25, ">"))

@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+import yaml
 from PIL import Image
 
 from helpers import SMOKE_CONFIG, snakemake, study_copy
@@ -114,10 +115,17 @@ def test_scratch_runs_and_expert_snapshots(smoke_study, smoke_config):
     for env in smoke_config["envs"]:
         if not grid.has_td3_expert(smoke_config, env):
             continue
-        expert_seed = grid.expert_seed(smoke_config, env)
         for level, tag in zip(smoke_config["envs"][env]["expert"]["levels"], grid.levels(smoke_config, env)):
             curve = pd.read_parquet(smoke_study / grid.EXPERT_CURVE.format(env=env, level=tag))
             snap = torch.load(smoke_study / grid.snapshot_path(env, tag), weights_only=False)
+            # the candidate that reached the level (the first, on the machines measured), as its provenance says
+            recorded = yaml.safe_load((smoke_study / grid.recorded_config(grid.EXPERT_DIR.format(env=env, level=tag))
+                                       ).read_text())["arguments"]
+            expert_seed = recorded["seed"]
+            assert [c["seed"] for c in recorded["candidates"]] == grid.expert_seeds(smoke_config, env)[
+                :len(recorded["candidates"])] and recorded["candidates"][-1] == {**recorded["candidates"][-1],
+                                                                                 "seed": expert_seed,
+                                                                                 "stopped": "reached"}
             assert snap["return_mean"] >= level and snap["seed"] == expert_seed
             # The expert is the first evaluation at or above the level, and its run stops there.
             first = curve.loc[curve["return_mean"] >= level, "step"].iloc[0]
@@ -358,11 +366,15 @@ def test_comparisons_pair_every_method_with_ws_td3(smoke_study, smoke_config):
 
 
 def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
+    from wsrl.across_envs import ACROSS
     from wsrl.claims import CLAIMS
 
-    table = pd.read_parquet(smoke_study / grid.FINDINGS)
-    assert _dtypes(table) == FINDINGS_DTYPES
-    assert set(table["verdict"]) <= {"supported", "contradicted", "inconclusive"}
+    every = pd.read_parquet(smoke_study / grid.FINDINGS)
+    assert _dtypes(every) == FINDINGS_DTYPES
+    assert set(every["verdict"]) <= {"supported", "contradicted", "inconclusive"}
+    assert set(every["scope"]) == {"claim", "line"}
+    across, table = every[every["env"] == ACROSS], every[every["env"] != ACROSS]
+    assert len(across) and every["env"].iloc[:len(across)].eq(ACROSS).all()  # the across-envs rows come first
     panels = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3"}
     claims = {panel: set(group["claim"]) for panel, group in table.groupby(["env", "expert_level", "source"])}
     assert set(claims) == panels
@@ -377,37 +389,54 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
         today = {m for m in ran if methods.get(m).since_paper}
         expected |= {"i"} if today and "ccl_pqd" in ran else set()
         assert found == expected, (panel, found)
-        i = table[(table["claim"] == "i") & (table["env"] == panel[0]) & (table["expert_level"] == panel[1])
-                  & (table["source"] == panel[2])]
+        here = table[(table["env"] == panel[0]) & (table["expert_level"] == panel[1]) & (table["source"] == panel[2])]
+        # every claim has its verdict, first among its rows; per base for h, per baseline for i (and i's front)
+        verdicts = here[here["scope"] == "claim"]
+        assert here.groupby("claim")["scope"].first().eq("claim").all()
+        per = {c: len(v) for c, v in verdicts.groupby("claim")}
+        assert per == {c: (len({m for m in ran if m in ("ws_ddpg", "ws_sac")}) if c == "h" else
+                           len(today) + 1 if c == "i" else 1) for c in expected}, per
+        i = here[(here["claim"] == "i") & (here["scope"] == "line")]
         paired = i[i["expected"] == ">"]  # 3 lines per baseline x α x CCL-PQD α, and the front with them on it
         n_ccl = sum(k.method == "ccl_pqd" and (k.env, k.level, k.source) == panel and k.seed == 0
                     for k in grid.warmstart_runs(smoke_config))
         n_today = len({(k.method, k.alpha) for k in grid.warmstart_runs(smoke_config)
                        if k.method in today and (k.env, k.level, k.source) == panel})
         assert len(paired) == 3 * n_ccl * n_today and (i["expected"] == "front").sum() == (1 if today else 0)
-    h = table[table["claim"] == "h"]  # three lines per other base and panel: its drop, its ratio to TD3's (2 sides)
+        assert paired["family"].eq(len(paired)).all()  # one family per panel, Holm on both sides
+    lines = table[table["scope"] == "line"]
+    h = lines[lines["claim"] == "h"]  # three lines per other base and panel: its drop, its ratio to TD3's (2 sides)
     assert len(h) == 3 * len(h[["env", "expert_level", "source", "method"]].drop_duplicates())
     assert set(h["method"]) == {"ws_ddpg", "ws_sac"} & set(smoke_config["methods"])
-    assert (table["quote"] == table["claim"].map(lambda c: CLAIMS[c].quote)).all()
-    undecided = table["value"].isna()  # a line without evidence says why (here: h's ratio where a is not severe)
-    assert (table.loc[undecided, "verdict"] == "inconclusive").all()
-    assert table.loc[undecided, "notes"].str.len().gt(0).all()
-    tested = table[(table["expected"] != "front") & ~undecided]
+    assert (every["quote"] == every["claim"].map(lambda c: CLAIMS[c].quote)).all()
+    undecided = lines["value"].isna()  # a line without evidence says why (here: h's ratio where a is not severe)
+    assert (lines.loc[undecided, "verdict"] == "inconclusive").all()
+    assert lines.loc[undecided, "notes"].str.len().gt(0).all()
+    tested = lines[(lines["expected"] != "front") & ~undecided]
     assert (tested["interval_method"] == smoke_config["statistics"]["method"]).all()
-    assert tested["coverage"].between(0.9, 1.0).all()  # measured for every seed count of the smoke study
-    assert table.loc[table["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
+    # the worst measured coverage over the noise models, named, for every seed count of the smoke study
+    assert tested["coverage"].between(0.5, 1.0).all() and tested["notes"].str.contains("coverage: the worst of").all()
+    # no line is decided from seeds that agree: zero spread is inconclusive, with a note
+    flat = lines["notes"].str.contains("zero spread")
+    assert (lines.loc[flat, "verdict"] == "inconclusive").all()
+    assert lines.loc[lines["claim"] == "c", "family"].eq(len(smoke_config["methods"]["ccl_pqd"]["alphas"])).all()
     with_critic = {(k.env, k.level, k.source) for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3_q"}
-    panels_of_rows = zip(table["env"], table["expert_level"], table["source"])
+    panels_of_rows = zip(lines["env"], lines["expert_level"], lines["source"])
     in_panel_with_critic = np.array([p in with_critic for p in panels_of_rows])
-    front = table[(table["claim"] == "d") & in_panel_with_critic]
+    front = lines[(lines["claim"] == "d") & in_panel_with_critic]
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
     assert front["notes"].str.contains(r"ws_sac \(base sac\)").all()  # other bases: claim h's, not the front's
     assert front["notes"].str.contains(r"ibrl α=10 \(after the paper: claim i\)").all()  # claim i's front has it
+    # across envs: a over every panel with ws_td3, the lines name their panels
+    a = across[(across["claim"] == "a") & (across["scope"] == "line")]
+    assert len(a) == 1 and a["notes"].iloc[0].startswith(f"{len(panels)} panels: ")
+    assert set(across["claim"]) <= {"a", "c", "f", "h", "i"} and {"a", "c"} <= set(across["claim"])
     text = (smoke_study / grid.FINDINGS_MD).read_text()
     assert "supported" in text and "contradicted" in text and "inconclusive" in text  # the rule is stated
+    assert "## Verdicts" in text and "## Evidence: every line" in text and "**Across envs**" in text
     assert all(claim.quote in text for claim in CLAIMS.values())
-    assert text.count("\n| ") == len(table) + 1
+    assert text.count("\n| ") == len(every) + 2
 
 
 def test_paper_comparison_sets_table_one_beside_the_study(smoke_study, smoke_config):

@@ -19,11 +19,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.stats
 
 from wsrl import bases, methods
-from wsrl.metrics import VALUE, GroupCurves, outcomes, pareto_front
-from wsrl.statistics import CONTRADICTED, INCONCLUSIVE, SUPPORTED, Estimates, Intervals, decide, holm, opposite
+from wsrl.metrics import GroupCurves, outcomes, pareto_front
+from wsrl.statistics import (CONTRADICTED, INCONCLUSIVE, SUPPORTED, Estimates, Intervals, decide, difference_p_value,
+                             holm, opposite)
 
 REFERENCE = "ws_td3"
 CCL = "ccl_pqd"
@@ -59,10 +59,10 @@ CLAIMS = {
                "\"CCL-PQD often spans the Pareto Front across the possible values for the constraint factor [...] "
                "Other constraint methods usually plot behind the Pareto Front\" (section 6, Fig 12)",
                "over the methods that start from π_β alone (never those that load the expert's critic or buffer; "
-               "groups with fewer than {min_seeds} complete runs or a diverged run left off and listed), CCL-PQD "
-               "holds more of the front than k points drawn at random from the M would (hypergeometric p of the "
-               "observed count) and some CCL-PQD α is on the front in >= {confidence:.0%} of resamples of the "
-               "seeds; contradicted when it is on the front in <= {rest:.0%} of them"),
+               "groups with fewer than {min_seeds} complete runs or a diverged run left off and listed), some "
+               "CCL-PQD α is not dominated by any other point: against each, it is confidently better on max drop "
+               "or on max performance of the mean curve (seeds paired; an intersection-union test, level/2 per "
+               "axis, Holm over the α); contradicted when every α is confidently beaten on both axes by some point"),
     "e": Claim("the BC penalty on the Q-net does not reduce the drop significantly",
                "\"We found degradation was significantly reduced in the first two methods but not in the latter "
                "for any α\" (section 4.3)",
@@ -95,8 +95,10 @@ CLAIMS = {
                "measure the confidence of the Q-net. Various methods such as Ensembles ...\"",
                "for each method published after the paper (wsrl.methods: since_paper) and α, against each CCL-PQD α: "
                "the mean over seeds of the paired difference (CCL-PQD - it) of per-run max drop, of max performance "
-               "and of final performance is above 0, each line its own test (contradicted: the baseline is "
-               "confidently better); and claim d's test of the front with their points added to it"),
+               "and of final performance is above 0 (contradicted: the baseline is confidently better), Holm over "
+               "every line of the panel on both sides; per baseline, supported when on each metric some CCL-PQD α "
+               "beats every α of it, contradicted when on some metric every CCL-PQD α is beaten; and claim d's test "
+               "of the front with their points added to it"),
 }
 OTHER_BASES = ("ws_ddpg", "ws_sac")  # claim h: the plain warm start of each other base
 TODAY_METRICS = ("max_drop", "max_performance", "final_performance")  # claim i, each CCL-PQD - baseline > 0
@@ -155,9 +157,11 @@ class Finding:
     detail: str = ""
     family: int = 1
     p_value: float = math.nan  # on the paper's side, Holm-adjusted within the family
+    p_contradict: float = math.nan  # on the other side, adjusted as the family's reading asks
     verdict: str = INCONCLUSIVE
     value: float = math.nan  # claim d: the value it reports (tests read `estimate`)
     extra: dict = field(default_factory=dict)
+    scope: str = "line"  # "line": one test, the evidence; "claim": the claim's verdict from its lines
 
 
 def _common(a: Group, b: Group) -> tuple[np.ndarray, GroupCurves, GroupCurves]:
@@ -174,9 +178,9 @@ def relative_drop(ws: Group, intervals: Intervals, key: str) -> Estimates:
     c = ws.curves
 
     def statistic(index):
-        v = c.values(index)
+        initial, drop = c.drops(index)
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([v[VALUE["max_drop"]] / np.abs(v[VALUE["initial_return"]])])
+            return np.stack([drop / np.abs(initial)])
 
     return intervals.estimate(ws.n, statistic, key)
 
@@ -186,7 +190,7 @@ def drop_removed(mine: GroupCurves, reference: GroupCurves, intervals: Intervals
 
     def statistic(index):
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([1.0 - mine.values(index)[VALUE["max_drop"]] / reference.values(index)[VALUE["max_drop"]]])
+            return np.stack([1.0 - mine.drops(index)[1] / reference.drops(index)[1]])
 
     return intervals.estimate(mine.n, statistic, key)
 
@@ -197,7 +201,7 @@ def drop_ratio(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, 
 
     def statistic(index):
         with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([mine.values(index)[VALUE["max_drop"]] / reference.values(index)[VALUE["max_drop"]]])
+            return np.stack([mine.drops(index)[1] / reference.drops(index)[1]])
 
     return intervals.estimate(mine.n, statistic, key)
 
@@ -219,19 +223,19 @@ def _line(estimate: Estimates, i: int) -> Estimates:
 
 
 def decide_family(findings: list[Finding], level: float, min_seeds: int, correct: str | None) -> None:
-    """Verdicts of one claim's tests: `correct` names the side ("support" / "contradict") that a
+    """Verdicts of one claim's tests: `correct` names the side ("support" / "contradict", or "both") that a
     "for some α" reading makes Holm-correct over the family, None for tests that stand alone."""
     tests = [f for f in findings if f.estimate is not None]
     support = [f.estimate.p_value(0, f.threshold, f.expected) for f in tests]
     contradict = [f.estimate.p_value(0, f.threshold, opposite(f.expected)) for f in tests]
-    if correct == "support":
+    if correct in ("support", "both"):
         support = holm(support)
-    elif correct == "contradict":
+    if correct in ("contradict", "both"):
         contradict = holm(contradict)
     for f, s, c in zip(tests, support, contradict):
-        f.family, f.p_value = (len(tests) if correct else 1), float(s)
+        f.family, f.p_value, f.p_contradict = (len(tests) if correct else 1), float(s), float(c)
         f.verdict = decide(s, c, level, f.estimate.n, min_seeds)
-        if correct == "contradict":  # what decides "contradicted" here is the corrected other side
+        if correct in ("contradict", "both"):  # what decides "contradicted" here is the corrected other side
             f.detail = "; ".join(filter(None, [f.detail, f"Holm-adjusted p on the other side {c:.3g}"]))
 
 
@@ -268,10 +272,26 @@ def off_the_front(method: str, complete_runs: int, diverged_runs: int, min_seeds
     return ""
 
 
-def front_finding(groups: list[Group], intervals: Intervals, resamples: int, min_seeds: int,
-                  key: str, claim: str = "d") -> Finding | None:
+def front_axes(curves: GroupCurves, index: np.ndarray) -> np.ndarray:
+    """The two axes of the front for the runs picked by `index` ([..., n]): [max drop, max performance] of the
+    mean curve, both better when higher ([2, ...])."""
+    m = curves.returns[index].mean(axis=-2)
+    return np.stack([m.min(axis=-1) - m[..., 0], m.max(axis=-1)])
+
+
+def front_finding(groups: list[Group], intervals: Intervals, min_seeds: int, key: str,
+                  claim: str = "d") -> Finding | None:
     """Claim d on one panel's groups (see CLAIMS["d"]): the paper's methods; claim i's front line: the same test
-    with the methods published since added."""
+    with the methods published since added.
+
+    A CCL-PQD α is on the front when no other point dominates it. That is shown, as an intersection-union test
+    of non-dominance (Berger 1982; Berger & Hsu 1996), when against every other eligible point j it is
+    confidently better on at least one axis: per j, the smaller one-sided p of the two axes' differences (Welch's
+    test on each group's jackknife standard error: the groups are compared on all their own seeds), doubled
+    (level/2 per axis), and the largest of those over j (no correction over j is needed: each must hold). "Some
+    α": Holm over the CCL-PQD α. Contradicted when, for every α, some point is confidently better on both axes
+    (the larger p of the two, Bonferroni over the points j). Power grows with seeds: the rule asks whether
+    CCL-PQD is on the front, not whether it holds more of it than chance would."""
     ccl = [g for g in groups if g.method == CCL]
     if not ccl:
         return None
@@ -284,31 +304,46 @@ def front_finding(groups: list[Group], intervals: Intervals, resamples: int, min
             left_off.append(f"{g.label} ({why})")
         else:
             eligible.append(g)
-    is_ccl = np.array([g.method == CCL for g in eligible], dtype=bool)
     quantity = "share of the Pareto front's points that are CCL-PQD" + (" (today's baselines added)" * (claim == "i"))
     detail = "left off the front: " + ", ".join(left_off) if left_off else ""
-    n = min((g.n for g in ccl), default=0)
-    if not is_ccl.any():
+    candidates = [g for g in eligible if g.method == CCL]
+    others = [g for g in eligible if g.method != CCL]
+    if not candidates:
         return Finding(claim, ccl[0], quantity, None, math.nan, "front", None, _left_out(*ccl),
-                       f"no CCL-PQD group qualifies; {detail}", value=math.nan, extra={"n": n})
-    rng = intervals.rng(key)
-    xy = np.empty((resamples + 1, len(eligible), 2))
-    for j, g in enumerate(eligible):
-        index = np.vstack([np.arange(g.n), rng.integers(0, g.n, (resamples, g.n))])  # row 0: the estimate
-        v = g.curves.values(index)
-        xy[:, j] = np.stack([v[VALUE["max_drop"]], v[VALUE["max_performance"]]], axis=-1)
-    fronts = pareto_front(xy[..., 0], xy[..., 1])  # [resamples + 1, M]
-    observed = fronts[0]
-    m, f, k, hits = len(eligible), int(observed.sum()), int(is_ccl.sum()), int((observed & is_ccl).sum())
-    p = float(scipy.stats.hypergeom.sf(hits - 1, m, f, k))  # P(at least `hits` of k random points on the front)
-    on_front = float((fronts[1:] & is_ccl).any(axis=1).mean())
-    span = float(((fronts[1:] & is_ccl).sum(axis=1) / fronts[1:].sum(axis=1)).mean())
-    summary = (f"{hits} of the front's {f} points are CCL-PQD ({k} of {m} points are); some CCL-PQD α on the front "
-               f"in {on_front:.0%} of resamples; CCL-PQD's mean share of the front over resamples {span:.0%}")
-    finding = Finding(claim, ccl[0], quantity, None, math.nan, "front", None, 0,
-                      summary + (f"; {detail}" if detail else ""), value=hits / f,
-                      extra={"n": min(g.n for g, c in zip(eligible, is_ccl) if c), "on_front": on_front, "p": p})
-    finding.p_value = p
+                       f"no CCL-PQD group qualifies; {detail}", value=math.nan,
+                       extra={"n": min((g.n for g in ccl), default=0)})
+    observed = pareto_front(*np.stack([front_axes(g.curves, np.arange(g.n)) for g in eligible], axis=-1))
+    is_ccl = np.array([g.method == CCL for g in eligible])
+    axes = {g.label: intervals.estimate(g.n, lambda index, c=g.curves: front_axes(c, index), f"{key}|{g.label}")
+            for g in eligible}
+    not_dominated, dominated, lines = [], [], []
+    for c in candidates:
+        p_nd, p_dom, weakest = 0.0, 1.0, None  # (no other point: nothing can dominate it)
+        for j in others:
+            mine, theirs = axes[c.label], axes[j.label]
+            better = np.nan_to_num([difference_p_value(mine, theirs, axis, ">") for axis in (0, 1)], nan=1.0)
+            worse = np.nan_to_num([difference_p_value(mine, theirs, axis, "<") for axis in (0, 1)], nan=1.0)
+            nd, dom = min(1.0, 2.0 * float(better.min())), float(worse.max())
+            if nd >= p_nd:
+                p_nd, weakest = nd, j
+            p_dom = min(p_dom, dom)
+        p_dom = min(1.0, p_dom * len(others))
+        not_dominated.append(p_nd)
+        dominated.append(p_dom)
+        lines.append(f"{c.label}: p {p_nd:.3g} of not being dominated" + (
+            f" (weakest against {weakest.label})" if weakest is not None else " (no other point)"))
+    p_support = holm(not_dominated)
+    p_contradict = float(max(dominated))
+    hits, f = int((observed & is_ccl).sum()), int(observed.sum())
+    summary = (f"{hits} of the front's {f} points are CCL-PQD ({len(candidates)} of {len(eligible)} points are); "
+               f"{'; '.join(lines)}; Holm over the {len(candidates)} α")
+    finding = Finding(claim, candidates[0], quantity, None, math.nan, "front", None, 0,
+                      summary + (f"; {detail}" if detail else ""), family=len(candidates), value=hits / f,
+                      extra={"n": min(g.n for g in candidates), "p": float(min(p_support)),
+                             "p_contradict": p_contradict, "alphas": [c.alpha for c in candidates],
+                             "p_alphas": [float(p) for p in p_support]})
+    finding.p_value = float(min(p_support))
+    finding.p_contradict = p_contradict
     return finding
 
 
@@ -316,26 +351,114 @@ def decide_front(finding: Finding, confidence: float, level: float, min_seeds: i
     if "p" not in finding.extra:  # no CCL-PQD group qualifies
         finding.verdict = INCONCLUSIVE
         return
-    on_front, p = finding.extra["on_front"], finding.extra["p"]  # (thin groups are off the front already)
-    if p <= level and on_front >= confidence:
-        finding.verdict = SUPPORTED
-    elif on_front <= 1.0 - confidence:
-        finding.verdict = CONTRADICTED
-    else:
-        finding.verdict = INCONCLUSIVE
+    finding.verdict = decide(finding.extra["p"], finding.extra["p_contradict"], level, finding.extra["n"], min_seeds)
+
+
+# --- claim-level verdicts: what a reader takes from a claim's lines ------------------------------------------------
+def _claim(claim: str, subject: str, lines: list[Finding], verdict: str, family: str, **extra) -> Finding:
+    """A claim-level verdict about `subject` (the method(s) it is about) from its lines."""
+    counts = {v: sum(f.verdict == v for f in lines) for v in (SUPPORTED, CONTRADICTED, INCONCLUSIVE)}
+    evidence = ", ".join(f"{k} {v}" for k, v in counts.items() if v)
+    n = min((f.estimate.n if f.estimate is not None else f.extra.get("n", 0) for f in lines), default=0)
+    return Finding(claim, lines[0].group, "the claim", None, math.nan, "claim", None,
+                   max((f.n_diverged for f in lines), default=0), f"{family}; its {len(lines)} line(s): {evidence}",
+                   family=len(lines), verdict=verdict, scope="claim", extra={"n": n, "subject": subject, **extra})
+
+
+def _every(lines: list[Finding]) -> bool:
+    return bool(lines) and all(f.verdict == SUPPORTED for f in lines)
+
+
+def _conjunction(claim: str, subject: str, lines: list[Finding], level: float, what: str) -> Finding:
+    """A claim that is the conjunction of its lines: supported when every line is (an intersection-union test:
+    each at the level, no correction); contradicted when some line's other side rejects, Holm over the lines."""
+    other = holm([f.p_contradict for f in lines])
+    verdict = (SUPPORTED if _every(lines) else CONTRADICTED if bool(np.any(other <= level)) else INCONCLUSIVE)
+    return _claim(claim, subject, lines, verdict, f"{what}: supported when every line is (intersection-union, no "
+                                                  f"correction); contradicted when one is, Holm over their other side")
+
+
+def _methods(lines: list[Finding]) -> list[str]:
+    return list(dict.fromkeys(f.group.method for f in lines if f.group is not None))
+
+
+def claim_verdicts(lines: list[Finding], level: float) -> list[Finding]:
+    """One verdict per claim of the panel (per base for h, per baseline for i), from its lines, each with the
+    family it controls (README "Statistics"): a single test stands for itself; "for some α" (c) is supported when
+    a Holm-corrected line is and contradicted when every line is; "for every α" (e) and the conjunctions (b1, b2,
+    f, h) are supported when every line is and contradicted when one is, Holm over the other side; the front
+    (d, and i's) is its own test; i per baseline is supported when, on each of its three metrics, some CCL-PQD α
+    beats every α of the baseline, and contradicted when on some metric every CCL-PQD α is beaten by some α of
+    it, its lines Holm-corrected over the whole panel's family on both sides (any line of it says supported or
+    contradicted wrongly in at most `level` of studies, and so does any verdict drawn from them)."""
+    of = {}
+    for f in lines:
+        if f.scope == "line":
+            of.setdefault(f.claim, []).append(f)
+    out = []
+    for f in of.get("a", []):
+        out.append(_claim("a", REFERENCE, [f], f.verdict, "one test"))
+    for claim in ("b1", "b2"):
+        if of.get(claim):
+            out.append(_conjunction(claim, ", ".join(_methods(of[claim])), of[claim], level,
+                                    "every condition the sentence names (the expert's critic, and its buffer)"))
+    if of.get("c"):
+        c = of["c"]
+        verdict = (SUPPORTED if any(f.verdict == SUPPORTED for f in c) else
+                   CONTRADICTED if all(f.verdict == CONTRADICTED for f in c) else INCONCLUSIVE)
+        out.append(_claim("c", CCL, c, verdict, f"some α: supported when a line is, Holm over the {len(c)} α; "
+                                                f"contradicted when every line is"))
+    for f in of.get("d", []):
+        out.append(_claim("d", CCL, [f], f.verdict, f"the front's test, Holm over {f.family} α"))
+    if of.get("e"):
+        e = of["e"]
+        verdict = (SUPPORTED if _every(e) else CONTRADICTED if any(f.verdict == CONTRADICTED for f in e)
+                   else INCONCLUSIVE)
+        out.append(_claim("e", "bc_q_penalty", e, verdict, f"every α: supported when every line is (intersection-"
+                                                           f"union); contradicted when one is, Holm over the "
+                                                           f"{len(e)} α"))
+    f_lines = [f for f in of.get("f", []) if not f.quantity.startswith("paired difference of max performance")]
+    if f_lines:  # (the max performance line stands beside the claim: the sentence names drop and final)
+        out.append(_conjunction("f", "ppo_ws", f_lines, level, "less drop and lower final performance"))
+    for f in of.get("g", []):
+        out.append(_claim("g", "diagnostics", [f], f.verdict, "one test"))
+    for base in _methods(of.get("h", [])):
+        mine = [f for f in of["h"] if f.group.method == base]
+        out.append(_conjunction("h", base, mine, level, "a severe drop, neither much milder nor much deeper than "
+                                                        "WS-TD3's"))
+    paired = [f for f in of.get("i", []) if f.expected != "front"]
+    for baseline in _methods(paired):
+        mine = [f for f in paired if f.group.method == baseline]
+        parts = {}
+        for metric in TODAY_METRICS:
+            by_ccl = {}
+            for f in (f for f in mine if f.extra.get("metric") == metric):
+                by_ccl.setdefault(f.extra["ccl_alpha"], []).append(f)
+            beats = any(_every(fs) for fs in by_ccl.values())
+            beaten = bool(by_ccl) and all(any(f.verdict == CONTRADICTED for f in fs) for fs in by_ccl.values())
+            parts[metric] = SUPPORTED if beats else CONTRADICTED if beaten else INCONCLUSIVE
+        verdict = (SUPPORTED if all(v == SUPPORTED for v in parts.values()) else
+                   CONTRADICTED if CONTRADICTED in parts.values() else INCONCLUSIVE)
+        summary = "; ".join(f"{m.replace('_', ' ')} {v}" for m, v in parts.items())
+        out.append(_claim("i", baseline, mine, verdict,
+                          f"on each metric some CCL-PQD α beats every α of it ({summary}); lines Holm-corrected on "
+                          f"both sides over the panel's {len(paired)} lines of claim i", parts=parts))
+    for f in (f for f in of.get("i", []) if f.expected == "front"):
+        out.append(_claim("i", CCL, [f], f.verdict, f"the front with today's baselines added, Holm over "
+                                                    f"{f.family} α", front=True))
+    return out
 
 
 def panel_findings(groups: list[Group], percentile_differences: np.ndarray | None, thresholds: Thresholds,
-                   intervals: Intervals, min_seeds: int, resamples: int, key: str,
+                   intervals: Intervals, min_seeds: int, key: str,
                    claims: tuple[str, ...] = tuple(CLAIMS)) -> list[Finding]:
     """The findings of `claims` (default every claim) on one env x level x source (groups: its method x α,
     complete runs)."""
-    findings = _panel_findings(groups, percentile_differences, thresholds, intervals, min_seeds, resamples, key,
-                               claims)
+    findings = _panel_findings(groups, percentile_differences, thresholds, intervals, min_seeds, key, claims)
     return [f for f in findings if f.claim in claims]
 
 
-def _panel_findings(groups, percentile_differences, thresholds, intervals, min_seeds, resamples, key, claims):
+def _panel_findings(groups, percentile_differences, thresholds, intervals, min_seeds, key, claims):
     level = intervals.test_level
     by = {(g.method, None if math.isnan(g.alpha) else g.alpha): g for g in groups}
     ws = by.get((REFERENCE, None))
@@ -417,12 +540,15 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
             decide_family(family, level, min_seeds, correct)
         out += family
     # d: the Pareto front
-    d = front_finding(groups, intervals, resamples, min_seeds, f"d|{key}") if "d" in claims else None
+    d = front_finding(groups, intervals, min_seeds, f"d|{key}") if "d" in claims else None
     if d is not None:
         decide_front(d, intervals.confidence, level, min_seeds)
         out.append(d)
     # i: CCL-PQD against the methods published since the paper, paired by seed; then the front with them on it
+    # (one family: every baseline x its α x CCL-PQD's α x metric of the panel, Holm on both sides, so that no
+    # line says "supported" or "contradicted" by the sheer number of lines)
     today = [g for g in groups if methods.get(g.method).since_paper]
+    family = []
     for g in today:
         for c in (c for c in groups if c.method == CCL):
             pairs = pairs_with(g, c)  # (seeds, CCL-PQD's curves, the baseline's)
@@ -434,10 +560,12 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
                            if estimate is None else
                            Finding("i", g, quantity, _line(estimate, i), 0.0, ">", "paired difference",
                                    _left_out(g, c)))
-                decide_family([finding], level, min_seeds, None)
-                out.append(finding)
+                finding.extra.update(metric=metric, ccl_alpha=c.alpha)
+                family.append(finding)
+    decide_family(family, level, min_seeds, "both")
+    out += family
     if today and "i" in claims:
-        front = front_finding(groups, intervals, resamples, min_seeds, f"i-front|{key}", claim="i")
+        front = front_finding(groups, intervals, min_seeds, f"i-front|{key}", claim="i")
         if front is not None:
             decide_front(front, intervals.confidence, level, min_seeds)
             out.append(front)
@@ -449,4 +577,4 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
                     "paired difference")
         decide_family([g], level, min_seeds, None)
         out.append(g)
-    return out
+    return out + claim_verdicts(out, level)

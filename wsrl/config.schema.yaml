@@ -146,7 +146,7 @@ properties:
     required: [confidence, resamples, method, seed, min_seeds]
     properties:
       confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, description: "level of every interval"}
-      resamples: {type: integer, minimum: 100, description: "bootstrap resamples per interval (and behind claim d's shares)"}
+      resamples: {type: integer, minimum: 100, description: "bootstrap resamples per interval (the bootstrap methods)"}
       method:
         enum: [student_t, percentile, basic, BCa]
         description: "student_t: t interval with the jackknife se over seeds; else scipy.stats.bootstrap's method"

@@ -162,6 +162,12 @@ class GroupCurves:
     def n(self) -> int:
         return self.returns.shape[0]
 
+    def drops(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(m_0, max drop) of the mean curve of the runs picked by `index` ([..., n] seeds): what `values` gives
+        for them, without the rest (the claims' jackknife and resamples need only these)."""
+        m = self.returns[index].mean(axis=-2)
+        return m[..., 0], m.min(axis=-1) - m[..., 0]
+
     def values(self, index: np.ndarray) -> np.ndarray:
         """SUMMARY_VALUES of the runs picked by `index` ([..., n] seeds): shape [values, ...] (rows: VALUE)."""
         picked = self.returns[index]  # [..., n, T]

@@ -22,15 +22,36 @@ depend on what else is aggregated with it.
 
 from __future__ import annotations
 
+import functools
 import warnings
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.special
 import scipy.stats
 
 SUPPORTED, CONTRADICTED, INCONCLUSIVE = "supported", "contradicted", "inconclusive"
+
+
+@functools.cache
+def _leave_one_out(n: int) -> np.ndarray:
+    """The jackknife's index sets of n runs: row i leaves run i out ([n, n - 1]; read only)."""
+    index = np.array([np.delete(np.arange(n), i) for i in range(n)])
+    index.flags.writeable = False
+    return index
+
+
+def t_sf(t: float, df: float) -> float:
+    """Student's t survival function P(T > t): scipy.stats.t.sf's own special function (stdtr), called directly
+    (the rules call it ~10^4 times per simulated study; the distribution object's argument checks are ~90% of it)."""
+    return float(scipy.special.stdtr(df, -t))
+
+
+def t_ppf(q, df):
+    """Student's t quantile: scipy.stats.t.ppf's special function (stdtrit), called directly."""
+    return scipy.special.stdtrit(df, q)
 STUDENT_T = "student_t"
 BOOTSTRAP_METHODS = ("percentile", "basic", "BCa")  # scipy.stats.bootstrap's
 METHODS = (STUDENT_T, *BOOTSTRAP_METHODS)
@@ -48,6 +69,15 @@ class Estimates:
     se: np.ndarray  # student_t: jackknife standard errors [k] (NaN otherwise)
     distribution: np.ndarray | None  # bootstrap: the resampled values [k, resamples] (None for student_t)
     degenerate: np.ndarray  # [k] leave-one-out values or resamples that are not finite (e.g. 0/0), left out
+    df: float | None = None  # student_t: the t test's degrees of freedom when not n - 1 (a stratified jackknife)
+
+    def no_spread(self, i: int) -> bool:
+        """Value i is the same whichever seeds are left out or resampled (2 seeds that agree, every run's
+        pre-policy return): an interval of zero width, which a test must not read as certainty."""
+        if self.method == STUDENT_T:
+            return bool(self.se[i] == 0.0)
+        values = self.distribution[i][np.isfinite(self.distribution[i])]
+        return bool(values.size and np.all(values == values[0]))
 
     def p_value(self, i: int, threshold: float, expected: str) -> float:
         """One-sided p-value of value i lying on `expected`'s side ("<" or ">") of `threshold`.
@@ -61,14 +91,15 @@ class Estimates:
         if self.n < 2 or not np.isfinite(point) or not (np.isfinite(self.low[i]) and np.isfinite(self.high[i])):
             return float("nan")  # no interval, no test (e.g. BCa with an undefined resample)
         sign = 1.0 if expected == ">" else -1.0  # test sign * (value - threshold) > 0
+        if self.no_spread(i):
+            return float("nan")  # seeds that happen to agree say nothing about the spread: no test
         if self.method == STUDENT_T:
             se = self.se[i]
             if not np.isfinite(se):
                 return float("nan")
-            if se == 0.0:  # every leave-one-out value alike: the value is what it is
-                return 0.0 if sign * (point - threshold) > 0 else 1.0
-            df = max(self.n - 1 - int(self.degenerate[i]), 1)  # the leave-one-out values behind the se, less 1
-            return float(scipy.stats.t.sf(sign * (point - threshold) / se, df=df))
+            df = self.df if self.df is not None else max(self.n - 1 - int(self.degenerate[i]), 1)  # (the
+            # leave-one-out values behind the se, less 1)
+            return t_sf(sign * (point - threshold) / se, df)
         values = self.distribution[i]
         values = values[np.isfinite(values)]
         if values.size == 0:
@@ -118,7 +149,7 @@ class Intervals:
         return self._bootstrap(n, statistic, point, key)
 
     def _student_t(self, n: int, statistic, point: np.ndarray) -> Estimates:
-        leave_one_out = np.array([np.delete(np.arange(n), i) for i in range(n)])  # [n, n-1]
+        leave_one_out = _leave_one_out(n)  # [n, n-1]
         values = np.asarray(statistic(leave_one_out), dtype=np.float64).reshape(point.size, n)
         finite = np.isfinite(values)
         degenerate = (~finite).sum(axis=1)
@@ -130,7 +161,7 @@ class Intervals:
             mean = np.where(finite, values, 0.0).sum(axis=1) / m
             squares = np.where(finite, (values - mean[:, None]) ** 2, 0.0).sum(axis=1)
             se = np.where(m >= 2, np.sqrt((n - 1) / m * squares), np.nan)
-        half = scipy.stats.t.ppf(0.5 + self.confidence / 2.0, df=np.maximum(m - 1, 1)) * se
+        half = t_ppf(0.5 + self.confidence / 2.0, np.maximum(m - 1, 1)) * se
         return Estimates(point, point - half, point + half, n, self.method, se, None, degenerate)
 
     def _bootstrap(self, n: int, statistic, point: np.ndarray, key: str) -> Estimates:
@@ -163,6 +194,30 @@ class Intervals:
         constant = np.all(distribution == distribution[:, :1], axis=1)
         low[constant], high[constant] = point[constant], point[constant]
         return Estimates(point, low, high, n, self.method, np.full(point.size, np.nan), distribution, degenerate)
+
+
+def difference_p_value(a: Estimates, b: Estimates, i: int, expected: str) -> float:
+    """One-sided p of value i of group a minus that of group b (independent groups, each its own seeds) lying on
+    `expected`'s side of 0: Welch's t test on the two jackknife standard errors (Satterthwaite's degrees of
+    freedom) for student_t; for the bootstrap methods the share of resample differences not on that side.
+    NaN when either has no interval, or both have zero spread (seeds that agree say nothing)."""
+    if expected not in ("<", ">"):
+        raise ValueError(f"expected is '>' or '<', not {expected!r}")
+    if min(a.n, b.n) < 2 or not (np.isfinite(a.point[i]) and np.isfinite(b.point[i])) or (
+            a.no_spread(i) and b.no_spread(i)):
+        return float("nan")
+    sign = 1.0 if expected == ">" else -1.0
+    if a.method == STUDENT_T:
+        va, vb = a.se[i] ** 2, b.se[i] ** 2
+        if not (np.isfinite(va) and np.isfinite(vb)):
+            return float("nan")
+        df = (va + vb) ** 2 / (va**2 / max(a.n - 1, 1) + vb**2 / max(b.n - 1, 1))
+        return t_sf(sign * (a.point[i] - b.point[i]) / np.sqrt(va + vb), df)
+    da, db = a.distribution[i], b.distribution[i]
+    k = min(da.size, db.size)
+    d = da[:k] - db[:k]
+    d = d[np.isfinite(d)]
+    return float(np.mean(sign * d <= 0)) if d.size else float("nan")
 
 
 def holm(p_values) -> np.ndarray:

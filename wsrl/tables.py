@@ -101,7 +101,8 @@ COMPARISONS = {
 
 # The paper's claims, computed (results/findings.md says each rule; wsrl/claims.py holds them).
 FINDINGS = {
-    "claim": "string",  # a, b1, b2, c, d, e, f, g
+    "claim": "string",  # a, b1, b2, c, d, e, f, g, h, i
+    "scope": "string",  # "claim": its verdict in the panel (per base for h, per baseline for i); "line": one test
     "statement": "string",
     "quote": "string",  # the paper's sentence the line tests, and where it stands
     "env": "string", "expert_level": "string", "source": "string",
@@ -109,13 +110,14 @@ FINDINGS = {
     "quantity": "string",  # what the verdict is about
     "value": "float64", "ci_low": "float64", "ci_high": "float64",
     "threshold": "float64",
-    "expected": "string",  # the paper's side: "<" or ">" the threshold, or "front" (claim d's test)
+    "expected": "string",  # the paper's side: "<" or ">" the threshold, "front" (claim d's test), "claim" (a verdict)
     "n_seeds": "int64",  # complete runs (pairs) behind the value
     "n_diverged": "int64",  # runs of its groups that diverged: no evidence, left out
-    "family": "int64",  # tests the claim makes at once (its α); Holm-corrected when it reads "for some α"
+    "family": "int64",  # tests corrected together (a line) or the lines behind the verdict (a claim row); notes say how
     "p_value": "float64",  # one-sided, on the paper's side, adjusted within the family
+    "p_contradict": "float64",  # one-sided, on the other side, adjusted as the family's reading asks
     "interval_method": "string",  # statistics.method of the interval
-    "coverage": "float64",  # coverage measured for that method and seed count (NaN: not measured)
+    "coverage": "float64",  # worst measured coverage of that method and seed count over the noise models (NaN: none)
     "notes": "string",
     "verdict": "string",  # supported | contradicted | inconclusive
 }

@@ -29,7 +29,7 @@ from wsrl import grid, settings
 from wsrl.envs import training_seed
 from wsrl.io import load_parquet, load_torch, save_parquet
 from wsrl.nets import Actor, TwinCritic
-from wsrl.stages.common import load_behavioural_actor, make_training_env, record_config, setup_torch
+from wsrl.stages.common import StageError, load_behavioural_actor, make_training_env, record_config, setup_torch
 from wsrl.tables import CRITICS, DIAGNOSTICS, FROZEN_SETS, typed_frame
 
 EPISODE_STREAM = 3  # env-reset stream of the sampled behavioural episode
@@ -184,6 +184,10 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
 def collect(config: dict) -> None:
     """Concatenate every diagnosed run's tables into results/diagnostics/<table>.parquet."""
     runs = sorted(grid.diagnosed_runs(config), key=lambda r: (r.env, r.level, r.source, r.seed))  # in no config order
+    if not runs:
+        raise StageError("no run to diagnose: config.diagnostics.envs (or .seeds) is empty, so there are no "
+                         "diagnostics tables to collect; list an env with a TD3 expert and ws_td3 in "
+                         "config.diagnostics.envs, or leave this rule out of the target")
     for name, schema in DIAGNOSTICS.items():
         frames = [load_parquet(run.table(name), what=f"diagnostics table {name}") for run in runs]
         save_parquet(typed_frame(pd.concat(frames, ignore_index=True), schema),

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from wsrl import grid
+from wsrl.across_envs import ACROSS, across_envs_findings
 from wsrl.claims import CLAIMS, Finding, Group, Thresholds, panel_findings
 from wsrl.io import load_parquet, save_parquet, save_text
 from wsrl.metrics import GroupCurves
@@ -31,17 +32,27 @@ COVERAGE_FILE = "interval_coverage.csv"  # written by benchmarks/interval_covera
 
 
 @cache
-def measured_coverage() -> dict[tuple[str, str, int, str], float]:
-    """(method, variant, seeds, quantity) -> the coverage benchmarks/interval_coverage.py measured."""
+def measured_coverage() -> dict[tuple[str, int, str], dict[tuple[str, str], float]]:
+    """(method, seeds, quantity) -> {(noise model, mean-curve shape): the coverage benchmarks/interval_coverage.py
+    measured}."""
     text = resources.files("wsrl").joinpath(COVERAGE_FILE).read_text()
-    return {(r["method"], r["variant"], int(r["seeds"]), r["quantity"]): float(r["coverage"])
-            for r in csv.DictReader(text.splitlines())}
+    table: dict[tuple[str, int, str], dict[tuple[str, str], float]] = {}
+    for r in csv.DictReader(text.splitlines()):
+        table.setdefault((r["method"], int(r["seeds"]), r["quantity"]), {})[r["model"], r["shape"]] = float(
+            r["coverage"])
+    return table
 
 
-def coverage_of(method: str, n: int, quantity: str | None) -> float:
-    if quantity is None:
-        return math.nan
-    return measured_coverage().get((method, "normal", n, quantity), math.nan)
+def coverage_of(method: str, n: int, quantity: str | None) -> tuple[float, str]:
+    """The worst measured coverage of an interval of this method, seed count and quantity over the simulated
+    noise models and curve shapes, and a note naming that model (NaN and "" where not measured)."""
+    measured = measured_coverage().get((method, n, quantity)) if quantity is not None else None
+    if not measured:
+        return math.nan, ""
+    (model, shape), worst = min(measured.items(), key=lambda item: item[1])
+    normal = measured.get(("normal", "sharp"), math.nan)
+    return worst, (f"coverage: the worst of {len(measured)} simulated noise models and curve shapes ({model}, "
+                   f"{shape} curve; {normal:.1%} under normal noise and a sharp curve)")
 
 
 def panel_groups(curves: pd.DataFrame, config: dict) -> list[Group]:
@@ -67,18 +78,28 @@ def _row(finding: Finding, panel, method_name: str) -> dict:
     notes = [finding.detail] if finding.detail else []
     if finding.n_diverged:
         notes.append(f"{finding.n_diverged} diverged run(s) left out")
+    if e is not None and e.no_spread(0):
+        notes.append("every seed gives the same value (zero spread): identical seeds say nothing about the spread, "
+                     "so no test")
     if e is not None and e.degenerate[0]:
         notes.append(f"{e.degenerate[0]} undefined resample(s) (0/0) left out of the interval")
     n = e.n if e is not None else finding.extra.get("n", 0)
-    return {"claim": finding.claim, "statement": claim.statement, "quote": claim.quote, "env": env,
-            "expert_level": level, "source": source, "method": group.method if group else "diagnostics",
-            "alpha": group.alpha if group else math.nan, "quantity": finding.quantity,
+    coverage, coverage_note = coverage_of(method_name, n, finding.coverage_quantity) if e is not None else (
+        math.nan, "")
+    if coverage_note:
+        notes.append(coverage_note)
+    return {"claim": finding.claim, "scope": finding.scope, "statement": claim.statement, "quote": claim.quote,
+            "env": env, "expert_level": level, "source": source,
+            "method": (finding.extra["subject"] if finding.scope == "claim" else group.method if group
+                       else "diagnostics"),
+            "alpha": group.alpha if group and finding.scope == "line" else math.nan, "quantity": finding.quantity,
             "value": e.point[0] if e is not None else finding.value,
             "ci_low": e.low[0] if e is not None else math.nan, "ci_high": e.high[0] if e is not None else math.nan,
             "threshold": finding.threshold, "expected": finding.expected, "n_seeds": n,
             "n_diverged": finding.n_diverged, "family": finding.family, "p_value": finding.p_value,
+            "p_contradict": finding.p_contradict,
             "interval_method": method_name if e is not None else "",
-            "coverage": coverage_of(method_name, n, finding.coverage_quantity) if e is not None else math.nan,
+            "coverage": coverage,
             "notes": "; ".join(notes), "verdict": finding.verdict}
 
 
@@ -86,7 +107,7 @@ def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | Non
     intervals = Intervals.from_config(config)
     statistics = config["statistics"]
     thresholds = Thresholds.from_config(config)
-    rows = []
+    rows, every_panel = [], {}
     panels = curves.loc[curves["method"] == grid.REFERENCE_METHOD, ["env", "expert_level", "source"]].drop_duplicates()
     for panel in panels.itertuples(index=False, name=None):
         env, level, source = panel
@@ -102,11 +123,19 @@ def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | Non
                     raise StageError(f"diagnostics table q_percentiles lacks a critic for seed(s) "
                                      f"{table.index[~np.isfinite(differences)].tolist()} of {env} {level} "
                                      f"{source}; rebuild it")
-        for finding in panel_findings(panel_groups(here, config), differences, thresholds, intervals,
-                                      statistics["min_seeds"], statistics["resamples"], f"{env}|{level}|{source}"):
+        groups = panel_groups(here, config)
+        every_panel[panel] = groups
+        for finding in panel_findings(groups, differences, thresholds, intervals, statistics["min_seeds"],
+                                      f"{env}|{level}|{source}"):
             rows.append(_row(finding, panel, statistics["method"]))
+    for finding in across_envs_findings(every_panel, thresholds, intervals):
+        rows.append(_row(finding, (ACROSS, "", ""), "stratified " + (
+            "jackknife t" if statistics["method"] == "student_t" else "bootstrap")))
     table = typed_frame(rows, FINDINGS)
-    return table.sort_values(["env", "expert_level", "source", "claim"], kind="stable").reset_index(drop=True)
+    table["_panel"] = table["env"] != ACROSS  # the across-envs lines first, then each panel's
+    table["_lines_after"] = table["scope"] != "claim"  # each claim's verdict first, its lines under it
+    table = table.sort_values(["_panel", "env", "expert_level", "source", "claim", "_lines_after"], kind="stable")
+    return table.drop(columns=["_panel", "_lines_after"]).reset_index(drop=True)
 
 
 def _number(value: float) -> str:
@@ -117,7 +146,7 @@ def _number(value: float) -> str:
 
 def _rule(r) -> str:
     if r.expected == "front":
-        return "p ≤ level, on the front in ≥ conf."
+        return "no other point dominates it (p ≤ level)"
     return f"{r.expected} {r.threshold:g}"
 
 
@@ -127,33 +156,57 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
     values = {**config["findings"], **config["metrics"], "min_seeds": s["min_seeds"],
               "confidence": s["confidence"], "rest": 1 - s["confidence"]}
     lines = ["# The paper's claims, computed", "",
-             f"Each line tests one sentence of the paper on this study's runs. The value comes with its "
-             f"{s['confidence']:.0%} interval over seeds ({s['method']}: README \"Statistics\"); a verdict is "
-             f"**supported** when a one-sided test on the paper's side of the rule's threshold rejects at level "
-             f"{level:.3g} (for a single test with student_t or percentile: the interval lies wholly on the paper's "
-             f"side), **contradicted** when "
-             f"the test on the other side does, **inconclusive** otherwise or with fewer than {s['min_seeds']} "
-             "seeds. `family` counts the tests a claim makes at once (its α): \"for some α\" (c) is Holm-corrected "
-             "on the paper's side, \"for every α\" (e) on the other side (its adjusted p is in the notes); `p` "
-             "is the p-value on the paper's side, Holm-adjusted where that side is corrected. With the bootstrap "
-             "methods the tests are the percentile test's (the share of resamples beyond the threshold), so "
-             "with `basic` or `BCa` a verdict may differ from what the printed interval suggests. `coverage` is "
-             "the share of simulated studies with a known answer in which an interval of this method and seed "
-             "count covered the truth (benchmarks/interval_coverage.py; \"–\": not measured). A run that "
-             "diverged is no evidence: it is left out and counted (`diverged`).", ""]
+             f"Each claim is one sentence of the paper, tested on this study's runs. Its **verdict** per env, "
+             f"expert level and source (per base for h, per baseline for i) comes from its **lines**, the "
+             f"tests it makes, under a stated family rule: one test stands for itself; \"for some α\" (c) is "
+             f"supported when a Holm-corrected line is; \"for every α\" (e) and the conjunctions (b1, b2, f, h) "
+             f"are supported when every line is (an intersection-union test, no correction) and contradicted when "
+             f"one line is, Holm over their other side; the Pareto front (d, and i's) is one intersection-union "
+             f"test of non-dominance, Holm over CCL-PQD's α; claim i's lines are one family per panel, Holm on both "
+             f"sides. A line's value comes with its {s['confidence']:.0%} interval over seeds ({s['method']}: README "
+             f"\"Statistics\"); a line is **supported** when a one-sided test on the paper's side of the rule's "
+             f"threshold rejects at level {level:.3g} after its family's correction (for a single test with "
+             f"student_t or percentile: the interval lies wholly on the paper's side), **contradicted** when the "
+             f"test on the other side does, **inconclusive** otherwise, with fewer than {s['min_seeds']} seeds, or "
+             "with seeds that all give the same value (zero spread is no evidence of a small one). `family` counts "
+             "the tests corrected together (a line) or the lines behind a verdict; `p` is the p-value on the "
+             "paper's side, adjusted where that side is corrected. With the bootstrap methods the tests are the "
+             "percentile test's (the share of resamples beyond the threshold), so with `basic` or `BCa` a verdict "
+             "may differ from what the printed interval suggests. `coverage` is the share of simulated studies "
+             "with a known answer in which an interval of this method and seed count covered the truth, the worst "
+             "over the noise models and curve shapes measured (benchmarks/interval_coverage.py; the notes name it; "
+             "\"–\": not measured): read a line whose coverage is well below the confidence with that in mind. "
+             "A run that diverged is no evidence: it is left out and counted (`diverged`).", ""]
     if config["precision"] != "fp32":
         # bf16 is offered for speed only as far as it is measured equivalent, and that is not yet measured.
         lines += [f"**precision: {config['precision']}.** The warm-start runs' policy phase ran its matrix products "
                   f"in {config['precision']}, which is not measured equivalent to fp32 (README \"Benchmarks\"): "
                   "these verdicts are this precision's, not tests of the paper's claims.", ""]
-    lines += ["## The claims", ""]
+    lines += ["**Across envs** (the rows whose env is \"across envs\", first in each table): claims a, c, f, h and "
+              "i over every panel at once, as the field reports few-seed results (Agarwal et al. 2021): each run's "
+              "max drop, max and final performance as a fraction of |R_0|, its panel's start; the interquartile "
+              "mean (IQM) over every seed pair of the panels (a drop: over the panels' mean-curve drops), its interval "
+              "and test from the runs resampled or left out within each panel (student_t: the stratified jackknife's "
+              "t; bootstrap methods: the stratified bootstrap); the probability of improvement beside the paired "
+              "lines (wsrl/across_envs.py). Their null and power are measured like the panels' (README "
+              "\"Statistics\").",
+              "", "## The claims", ""]
     for claim_id, claim in CLAIMS.items():
         lines.append(f"* **{claim_id}: {claim.statement}.** Paper: {claim.quote}. Rule: {claim.rule.format(**values)}.")
-    lines += ["", "## Findings", "",
+    claims, evidence = table[table["scope"] == "claim"], table[table["scope"] != "claim"]
+    lines += ["", "## Verdicts", "",
+              "| claim | env | expert | source | of | seeds | verdict | how it is decided, and its lines |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in claims.itertuples():
+        lines.append(f"| {r.claim} | {r.env} | {r.expert_level} | {r.source} | {r.method} | {r.n_seeds} | "
+                     f"**{r.verdict}** | {r.notes} |")
+    if claims.empty:
+        lines.append("| (no claim applies: the config runs no ws_td3) |" + " |" * 7)
+    lines += ["", "## Evidence: every line", "",
               "| claim | env | expert | source | method | α | quantity | value | interval | rule | seeds | diverged "
               "| family | p | coverage | verdict | notes |",
               "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in table.itertuples():
+    for r in evidence.itertuples():
         interval = "" if math.isnan(r.ci_low) and math.isnan(r.ci_high) else \
             f"[{_number(r.ci_low)}, {_number(r.ci_high)}]"
         alpha = "" if math.isnan(r.alpha) else f"{r.alpha:g}"
@@ -162,7 +215,7 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
         lines.append(f"| {r.claim} | {r.env} | {r.expert_level} | {r.source} | {r.method} | {alpha} | {r.quantity} | "
                      f"{_number(r.value)} | {interval} | {_rule(r)} | {r.n_seeds} | {r.n_diverged} | {r.family} | "
                      f"{p} | {coverage} | **{r.verdict}** | {r.notes} |")
-    if table.empty:
+    if evidence.empty:
         lines.append("| (no claim applies: the config runs no ws_td3) |" + " |" * 16)
     return "\n".join(lines) + "\n"
 

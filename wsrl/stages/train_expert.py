@@ -132,6 +132,9 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
 
     diverged = ""
     try:
+        # The step-0 evaluation is judged before any step: an untrained policy already at the level is the
+        # expert as it is (advancing to the next evaluation first would save a later agent and buffer under it).
+        run.advance(0)
         while run.step < budget and progress()["reached"] is None and progress()["plateau_at"] is None:
             _advance_to_next_evaluation(run, budget)
     except Diverged as error:  # no expert without its level, whatever config.divergence says
