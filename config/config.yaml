@@ -37,6 +37,7 @@ divergence:          # a run's first non-finite loss or parameter (README "When 
 
 resume:              # a long run saves its state, to continue after a kill (README "Running on a cluster")
   every_steps: 5000    # and at once on SIGTERM; a save costs ~0.15% of a run (README "Running on a cluster")
+  keep_finished: false    # true: raising phases.total_steps continues finished runs (costs their buffers' disk)
 
 resources:           # what each job asks a scheduler for: the cost model of wsrl/resources.py, times
   safety_factor: 2.0   # this factor (cluster nodes differ from the machine the model was measured on)

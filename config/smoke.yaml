@@ -36,6 +36,7 @@ divergence:          # a run's first non-finite loss or parameter (README "When 
 
 resume:              # a long run saves its state, to continue after a kill (README "Running on a cluster")
   every_steps: 300   # and at once on SIGTERM; the cost of a save is measured in the README
+  keep_finished: false    # true: raising phases.total_steps continues finished runs
 
 resources:           # what each job asks a scheduler for: the cost model of wsrl/resources.py, times
   safety_factor: 2.0   # this factor (cluster nodes differ from the machine the model was measured on)

@@ -9,8 +9,10 @@ import math
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +24,7 @@ import yaml
 from helpers import REPO, SMOKE_CONFIG, snakemake, study_copy, td3_config
 from wsrl import config as study_config
 from wsrl import grid, methods
-from wsrl.io import CheckpointError, OutputError, load_torch, save_json, save_torch
+from wsrl.io import CheckpointError, OutputError, file_sha256, load_torch, save_json, save_torch, sidecar
 
 
 def _wsrl(workdir: Path, config: dict, *args: str) -> subprocess.CompletedProcess:
@@ -354,12 +356,71 @@ def test_checkpoints_carry_a_checksum_verified_on_load(tmp_path):
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0x01  # inside the tensor's bytes
     path.write_bytes(bytes(data))
-    torch.load(path, weights_only=False)  # torch itself reads it without complaint
-    with pytest.raises(CheckpointError, match=rf"{path} is corrupt"):
+    torch.load(path, weights_only=True)  # torch itself reads it without complaint
+    with pytest.raises(CheckpointError, match=rf"{path} is corrupt or was replaced: its bytes do not match the "
+                                              rf"checksum written beside it \({path}.sha256\); it was not read"):
+        load_torch(path)
+    sidecar(path).unlink()  # a file written before the checksums beside files: its content's checksum still holds
+    with pytest.raises(CheckpointError, match=rf"{path} is corrupt: its content does not match"):
         load_torch(path)
     torch.save({"rows": torch.zeros(3)}, path)
     with pytest.raises(CheckpointError, match=rf"{path} carries no checksum"):
         load_torch(path)
+
+
+class _Marker:
+    """A pickle that runs `touch <marker>` when it is unpickled (as torch.load(weights_only=False) would)."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return os.system, (f"touch {self.marker}",)
+
+
+def _malicious(path: Path, marker: Path, with_sidecar: bool) -> None:
+    """Replace a study file by a torch.save'd pickle that runs code, with a matching checksum beside it or none."""
+    torch.save({"run": _Marker(marker), "content_sha256": "0" * 64}, path)
+    if with_sidecar:
+        sidecar(path).write_text(file_sha256(path) + "\n")
+    else:
+        sidecar(path).unlink(missing_ok=True)
+
+
+@pytest.mark.study
+@pytest.mark.parametrize("kind", ["resume state", "resume buffer chunk", "pretraining checkpoint", "BC actor",
+                                  "expert snapshot"])
+def test_no_study_file_runs_code_when_it_is_read(smoke_study, smoke_config, tmp_path, kind):
+    """A pickle that would run code, put where the study reads its own files (a colleague's .resume/, a shared
+    filesystem, a downloaded expert), is refused by name and never runs, with a checksum beside it or without."""
+    study_copy(smoke_study, tmp_path, "runs", "pretrain", "bc", "experts")
+    config = copy.deepcopy(smoke_config)
+    config["resume"]["every_steps"] = 100
+    key = next(k for k in grid.warmstart_runs(config) if k.method == "ws_td3_q" and k.env == "HalfCheetah-v5")
+    args = ("warmstart", "--env", key.env, "--level", key.level, "--source", key.source, "--method", key.method,
+            "--alpha", key.alpha, "--seed", str(key.seed))
+    resume = tmp_path / key.directory / ".resume"
+    if kind.startswith("resume"):  # a run stopped after its first save leaves a state and a buffer chunk
+        path = tmp_path / "config-under-test.yaml"
+        path.write_text(yaml.safe_dump(config))
+        process = subprocess.Popen([sys.executable, "-m", "wsrl", *args, "--config", str(path)], cwd=tmp_path,
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        while not (resume / "state.pt").exists() and process.poll() is None:
+            time.sleep(0.02)
+        process.send_signal(signal.SIGTERM)
+        process.wait()
+    target = {"resume state": resume / "state.pt", "resume buffer chunk": resume / "buffer-0.pt",
+              "pretraining checkpoint": tmp_path / key.pretrain_checkpoint,
+              "BC actor": tmp_path / grid.BC_ACTOR.format(env=key.env, level=key.level),
+              "expert snapshot": tmp_path / grid.snapshot_path(key.env, key.level)}[kind]
+    assert target.is_file()
+    for with_sidecar in (True, False):
+        marker = tmp_path / f"marker-{with_sidecar}"
+        _malicious(target, marker, with_sidecar)
+        result = _wsrl(tmp_path, config, *args)
+        assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+        assert str(target.relative_to(tmp_path)) in result.stderr and "refused without running them" in result.stderr
+        assert not marker.exists(), "the file's code ran"
 
 
 @pytest.mark.study

@@ -288,6 +288,35 @@ def test_a_longer_run_continues_a_shorter_runs_state(smoke_study, fast_resume, r
     _compare_run(reference, workdir, key, longer["diagnostics"]["checkpoint_steps"])
 
 
+@pytest.mark.study
+def test_a_finished_run_kept_with_keep_finished_continues_when_total_steps_is_raised(smoke_study, fast_resume,
+                                                                                    references, tmp_path):
+    """resume.keep_finished: a warm start that ran to its end keeps its final state (and the same job rerun
+    rewrites the same curve from it); total_steps raised, it continues from there to the numbers of a run of the
+    longer length from the start, instead of training again."""
+    _, build = references
+    key = _ws_td3_key(fast_resume)
+    longer = copy.deepcopy(fast_resume)
+    longer["phases"]["total_steps"] = 2700
+    reference = build("longer", longer, _warmstart_args(key))
+    kept = copy.deepcopy(fast_resume)
+    kept["resume"]["keep_finished"] = True
+    workdir = study_copy(smoke_study, tmp_path / "run", "runs")
+    code, _, err = _finish(_stage(workdir, kept, *_warmstart_args(key)))
+    assert code == 0, err
+    state = workdir / key.directory / RESUME_DIR / "state.pt"
+    assert load_torch(state)["step"] == kept["phases"]["total_steps"]
+    pd.testing.assert_frame_equal(_curve(workdir / key.curve), _curve(smoke_study / key.curve))
+    code, out, err = _finish(_stage(workdir, kept, *_warmstart_args(key)))  # the same job again: from its end
+    assert code == 0 and f"resuming from step {kept['phases']['total_steps']}" in out, err
+    pd.testing.assert_frame_equal(_curve(workdir / key.curve), _curve(smoke_study / key.curve))
+    longer["resume"]["keep_finished"] = True
+    code, out, err = _finish(_stage(workdir, longer, *_warmstart_args(key)))
+    assert code == 0, err
+    assert "total_steps raised from 2400 to 2700" in out and "resuming from step 2400" in out
+    _compare_run(reference, workdir, key, longer["diagnostics"]["checkpoint_steps"])
+
+
 def test_raising_an_experts_budget_continues_its_state(expert_reference, tmp_path):
     """README's remedy for an unreachable level (raise max_steps) continues the saved run: same expert as a run
     with the larger budget from the start."""

@@ -76,6 +76,7 @@ def test_a_dataset_source_is_read_as_its_transitions(tmp_path):
     ("spaces", "its observation space"),
     ("env", "it was recorded on env 'Hopper-v5', not HalfCheetah-v5; if it may differ, say why"),
     ("non-finite", "has non-finite actions"),
+    ("bounds", "episode 0's actions leave the dataset's own action space [-1, 1] (by up to 3.97)"),
 ])
 def test_a_bad_dataset_is_refused_naming_it_and_what_is_wrong(tmp_path, case, message):
     if case == "missing":
@@ -84,6 +85,9 @@ def test_a_bad_dataset_is_refused_naming_it_and_what_is_wrong(tmp_path, case, me
         path = _dataset(tmp_path, arrays=_demonstrations(obs_dim=5))
     elif case == "env":
         path = _dataset(tmp_path, "Hopper-v5")
+    elif case == "bounds":  # five times the bounds: accepted without a word before
+        arrays = _demonstrations()
+        path = _dataset(tmp_path, arrays={**arrays, "action": 5.0 * arrays["action"]})
     else:
         path = _dataset(tmp_path, arrays=_demonstrations(poison="action"))
     config = _config(mine={"kind": "dataset", "env": ENV, "dataset": path})
@@ -112,17 +116,51 @@ def _actor_file(tmp_path: Path, hidden=(32, 32), scale=1.0, wrap=True) -> str:
 @pytest.mark.parametrize("case, message", [
     ("missing", "not found"),
     ("hidden", "does not fit a wsrl actor of obs 17, action 6, hidden [32, 32]"),
-    ("bounds", "its actions leave the env's bounds"),
     ("not-torch", "is neither a TorchScript module nor a torch state dict"),
 ])
 def test_a_bad_actor_file_is_refused_naming_it_and_what_is_wrong(tmp_path, case, message):
     path = {"missing": lambda: str(tmp_path / "none.pt"), "hidden": lambda: _actor_file(tmp_path, hidden=(16, 16)),
-            "bounds": lambda: _actor_file(tmp_path, scale=100.0),
             "not-torch": lambda: (tmp_path / "x.pt").write_text("no") and str(tmp_path / "x.pt")}[case]()
     config = _config(mine={"kind": "actor", "env": ENV, "file": path})
     with pytest.raises(CheckpointError, match=r"actor file .* \(config.behaviour.mine.file\)") as info:
         load_user_actor(config, "mine", env_spec(make_env(ENV, 20)))
     assert message in str(info.value)
+
+
+class _LeavesTheBoundsLater(torch.nn.Module):
+    """Within the bounds for its first 3 calls (the reset states, a step or two), 11 times them after: a policy
+    exported from a code base whose env clipped its actions for it."""
+
+    def __init__(self, act_dim: int):
+        super().__init__()
+        self.act_dim = act_dim
+        self.register_buffer("calls", torch.zeros(()))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        self.calls += 1
+        return torch.full((obs.shape[0], self.act_dim), 11.0 if bool(self.calls > 3) else 0.5)
+
+
+def test_a_policy_that_leaves_the_bounds_is_reported_and_bounded_in_evaluation_as_in_training(tmp_path, capsys):
+    """Checked at reset states only, such a policy was accepted and evaluated unclipped (R_0 -5,677 where the same
+    policy clipped scores -59): the check now rolls it out for an evaluation episode and reports how often it
+    leaves the bounds, and evaluation applies the bounds as training does (wsrl.envs.within_bounds)."""
+    from wsrl.evaluation import Evaluator
+
+    spec = env_spec(make_env(ENV, 20))
+    path = tmp_path / "late.pt"
+    torch.jit.save(torch.jit.script(_LeavesTheBoundsLater(spec.act_dim)), str(path))
+    config = _config(mine={"kind": "actor", "env": ENV, "file": str(path)})
+    load_user_actor(config, "mine", spec)
+    report = capsys.readouterr().out
+    steps = config["envs"][ENV]["max_episode_steps"]  # (the smoke config's 100-step episodes)
+    assert f"its actions leave the env's bounds [-1, 1] at {steps - 2} of the {steps} steps" in report, report
+    assert "by up to 10" in report
+    evaluate = Evaluator(ENV, 0, 2, 20)
+    beyond = evaluate(lambda obs: np.full((len(obs), spec.act_dim), 11.0))
+    clipped = evaluate(lambda obs: np.full((len(obs), spec.act_dim), 1.0))
+    assert beyond.return_mean == clipped.return_mean  # evaluated as the clipped policy, not 11 times past it
+    evaluate.close()
 
 
 def test_a_torchscript_actor_becomes_the_agents_actor_and_trains(tmp_path):

@@ -123,11 +123,14 @@ properties:
     description: a long run's saved state, to continue after a kill (README "Running on a cluster")
     type: object
     additionalProperties: false
-    required: [every_steps]
+    required: [every_steps, keep_finished]
     properties:
       every_steps:
         description: env steps between two saves of a run's state (also saved at once on SIGTERM)
         $ref: "#/definitions/positive_int"
+      keep_finished:
+        description: a finished TD3-loop run (warm start, from-scratch baseline) keeps its final state, so that raising phases.total_steps continues it instead of training it again (disk - the run's replay buffer)
+        type: boolean
   resources:
     description: what each job asks a scheduler for (README "Running on a cluster"); the cost model is wsrl/resources.py
     type: object

@@ -121,6 +121,12 @@ def env_spec(env: gym.Env) -> EnvSpec:
     )
 
 
+def within_bounds(action: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """The env's action bounds, applied to an action as training and evaluation both apply them (the MuJoCo and
+    Fetch envs do not clip: an action past its bounds would be simulated as it is). Its dtype is kept."""
+    return np.clip(action, low, high)
+
+
 def eval_seeds(run_seed: int, episodes: int) -> list[int]:
     """Fixed initial states for evaluation, separate from training (authors: seed + 100).
 

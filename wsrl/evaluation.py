@@ -9,7 +9,7 @@ from collections.abc import Callable
 import numpy as np
 
 from wsrl import grid
-from wsrl.envs import eval_seeds, make_env
+from wsrl.envs import eval_seeds, make_env, within_bounds
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,8 @@ class Evaluator:
     def __init__(self, env_id: str, run_seed: int, episodes: int, max_episode_steps: int | None = None):
         self.envs = [make_env(env_id, max_episode_steps) for _ in range(episodes)]
         self.seeds = eval_seeds(run_seed, episodes)
+        space = self.envs[0].action_space
+        self.low, self.high = space.low, space.high
 
     @classmethod
     def for_run(cls, config: dict, env_id: str, run_seed: int) -> Evaluator:
@@ -43,7 +45,7 @@ class Evaluator:
         active = np.ones(n, dtype=bool)
         while active.any():
             idx = np.flatnonzero(active)
-            actions = act_batch(obs[idx])
+            actions = within_bounds(act_batch(obs[idx]), self.low, self.high)  # as training bounds them
             for j, i in enumerate(idx):
                 next_obs, reward, terminated, truncated, info = self.envs[i].step(actions[j])
                 returns[i] += reward

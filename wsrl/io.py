@@ -15,6 +15,7 @@ import hashlib
 import json
 import math
 import os
+import pickle
 import shutil
 import socket
 import tempfile
@@ -168,12 +169,43 @@ def content_digest(obj: Any) -> str:
 
 
 # --- torch checkpoints ------------------------------------------------------------------------------------
+# Beside every checkpoint, `<name>.sha256` holds the SHA-256 of its bytes: verified before anything is
+# deserialised, so a file changed or replaced after it was written is refused without reading it.
+SIDECAR = ".sha256"
+
+
+def sidecar(path: str | os.PathLike) -> Path:
+    path = Path(path)
+    return path.with_name(path.name + SIDECAR)
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file's bytes, read in chunks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as handle:
+        for chunk in iter(lambda: handle.read(1 << 22), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _safe_globals() -> list:
+    """What a wsrl checkpoint holds besides tensors, containers, numbers and strings: numpy arrays, scalars and
+    dtypes (MuJoCo's state, an observation, a generator's state). torch.load(weights_only=True) refuses every
+    other class and every callable, so no file can run code when it is read."""
+    dtypes = [type(np.dtype(t)) for t in (np.float16, np.float32, np.float64, np.int8, np.int16, np.int32, np.int64,
+                                           np.uint8, np.uint16, np.uint32, np.uint64, np.bool_)]
+    return [np.ndarray, np.dtype, np._core.multiarray._reconstruct, np._core.multiarray.scalar, *dtypes]
+
+
 def save_torch(obj: dict, path: str | os.PathLike) -> None:
-    """Write a checkpoint dict with the checksum of its content."""
+    """Write a checkpoint dict with the checksum of its content, and the checksum of its bytes beside it."""
     import torch
 
+    path = Path(path)
     with writing(path) as tmp:
         torch.save({**obj, CHECKSUM_KEY: content_digest(obj)}, tmp)
+        digest = file_sha256(tmp)
+    save_text(digest + "\n", sidecar(path))
 
 
 def _lookup(obj: dict, dotted: str):
@@ -200,8 +232,25 @@ def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: st
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{what} not found: {path}")
+    check = sidecar(path)
+    if check.is_file():  # (a file written before the checksums beside files has only its content's, below)
+        try:
+            expected = check.read_text().strip()
+            actual = file_sha256(path)
+        except OSError as exc:
+            raise CheckpointError(f"{what} {path} is unreadable ({type(exc).__name__}: {exc})") from exc
+        if actual != expected:
+            raise CheckpointError(f"{what} {path} is corrupt or was replaced: its bytes do not match the checksum "
+                                  f"written beside it ({check}); it was not read. Delete both and rebuild")
     try:
-        obj = torch.load(path, map_location="cpu", weights_only=False)
+        with torch.serialization.safe_globals(_safe_globals()):
+            obj = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:  # a class or callable no wsrl file holds: never run
+        found = [line.strip().rstrip(".") for line in str(exc).splitlines() if "GLOBAL" in line or
+                 "Unsupported global" in line]
+        raise CheckpointError(f"{what} {path} holds objects that are not tensors, numbers, strings or arrays, "
+                              f"which no wsrl file does; refused without running them"
+                              + (f" ({found[0]})" if found else "")) from exc
     except Exception as exc:  # corrupt or truncated file: say which one
         raise CheckpointError(f"{what} {path} is unreadable ({type(exc).__name__}: {exc})") from exc
     if not isinstance(obj, dict):

@@ -182,6 +182,12 @@ def read_dataset(config: dict, source: str, spec) -> Demonstrations:
         for field, values in (("observations", e.observations), ("actions", e.actions), ("rewards", e.rewards)):
             if not np.all(np.isfinite(values)):
                 raise CheckpointError(f"{where}: episode {e.id} has non-finite {field}")
+        excess = float(max(np.max(e.actions - act_space.high), np.max(act_space.low - e.actions), 0.0))
+        if excess > 1e-6:  # BC would clone actions no env step takes (the study bounds every action it simulates)
+            raise CheckpointError(f"{where}: episode {e.id}'s actions leave the dataset's own action space "
+                                  f"[{act_space.low.min():g}, {act_space.high.max():g}] (by up to {excess:.3g}); "
+                                  f"clip them to the bounds where the dataset is made, or record the actions the "
+                                  f"env was stepped with")
         obs.append(np.asarray(e.observations[:-1], np.float32))
         actions.append(np.asarray(e.actions, np.float32))
         returns.append(float(np.sum(e.rewards)))

@@ -32,7 +32,7 @@ import signal
 import socket
 from pathlib import Path
 
-from wsrl.io import CheckpointError, load_torch, process_alive, save_torch
+from wsrl.io import CheckpointError, load_torch, process_alive, save_torch, sidecar
 
 RESUME_DIR = ".resume"
 LOCK = "owner.json"
@@ -270,11 +270,24 @@ class Resume:
                 raise CheckpointError(f"{self.label}: the staged output {source} is missing; delete {self.directory} "
                                       f"to start the run over")
             target.parent.mkdir(parents=True, exist_ok=True)
-            try:
-                os.link(source, target)
-            except OSError:  # another filesystem
-                shutil.copy2(source, target)
+            pairs = [(source, target)] + ([(sidecar(source), sidecar(target))] if sidecar(source).exists() else [])
+            for staged, placed in pairs:  # (the checksum of its bytes goes with it)
+                placed.unlink(missing_ok=True)
+                try:
+                    os.link(staged, placed)
+                except OSError:  # another filesystem
+                    shutil.copy2(staged, placed)
 
     def clear(self) -> None:
         """The job succeeded: its resume state goes (the owner lock with it)."""
         shutil.rmtree(self.directory, ignore_errors=True)
+
+    def finish(self, state: dict | None, buffer=None, keep: bool = False) -> None:
+        """The job succeeded. With `keep` (config.resume.keep_finished) and a `state` to keep, the run's final
+        state is saved and stays, so that a longer run (an extendable setting raised) continues it; otherwise
+        it goes, as clear()."""
+        if keep and state is not None and self.extendable:
+            self.save(state, buffer)
+            self.release()
+        else:
+            self.clear()

@@ -32,7 +32,7 @@ import numpy as np
 import torch
 
 from wsrl.buffer import Batch
-from wsrl.envs import EnvSpec
+from wsrl.envs import EnvSpec, within_bounds
 from wsrl.io import CheckpointError
 from wsrl.nets import Actor, TwinCritic
 
@@ -297,7 +297,7 @@ class TD3:
 
     def with_exploration_noise(self, action: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         action = action + rng.normal(0.0, self.noise_scale)
-        return np.clip(action, self.spec.action_low, self.spec.action_high).astype(np.float32)
+        return within_bounds(action, self.spec.action_low, self.spec.action_high).astype(np.float32)
 
     # --- the loop's events, for a method that acts by the step of its episode (JSRL) ----------------
     def begin_episode(self) -> None:

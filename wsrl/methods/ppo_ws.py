@@ -27,7 +27,7 @@ import torch
 from torch import nn
 
 from wsrl.divergence import Diverged, non_finite_parameter
-from wsrl.envs import env_state, set_env_state, training_seed
+from wsrl.envs import env_state, set_env_state, training_seed, within_bounds
 from wsrl.evaluation import Evaluator, evaluation_row
 from wsrl.loop import COLLECTION, POLICY, START_STREAM, Phases
 from wsrl.methods import ACTOR, Method
@@ -189,7 +189,7 @@ def run(options: dict, *, hidden_sizes: list[int], phases: Phases, eval_every: i
                 dist = agent.policy.distribution(obs_t)
                 action = dist.sample()  # torch's global RNG, seeded by the agent
                 log_prob = dist.log_prob(action).sum(-1)
-            next_obs, reward, terminated, truncated, _ = env.step(np.clip(action.cpu().numpy(), low, high))
+            next_obs, reward, terminated, truncated, _ = env.step(within_bounds(action.cpu().numpy(), low, high))
             for key, value in (("obs", obs), ("actions", action.cpu().numpy()), ("log_probs", float(log_prob)),
                                ("rewards", reward), ("terminated", float(terminated)),
                                ("ends", float(terminated or truncated)), ("final_obs", next_obs)):

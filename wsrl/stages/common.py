@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import platform
 import warnings
 from pathlib import Path
@@ -16,9 +15,9 @@ import yaml
 from wsrl import bases, grid, methods
 from wsrl.buffer import ReplayBuffer
 from wsrl.divergence import Diverged
-from wsrl.envs import EnvSpec, env_spec, eval_seeds, make_env
+from wsrl.envs import EnvSpec, env_spec, eval_seeds, make_env, within_bounds
 from wsrl.evaluation import Evaluator
-from wsrl.io import CheckpointError, load_torch, save_yaml
+from wsrl.io import CheckpointError, file_sha256, load_torch, save_yaml
 from wsrl.loop import OffPolicyRun, Phases
 from wsrl.nets import Actor
 from wsrl.td3 import TD3
@@ -131,10 +130,6 @@ def behavioural_actor_path(config: dict, env_id: str, level: str, source: str) -
     return grid.behavioural_actor_file(config, env_id, level, source), what
 
 
-def file_sha256(path: str | Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
 def _torchscript(path: Path):
     """The TorchScript module in `path`, or None when it holds none (torch warns that TorchScript is deprecated)."""
     try:
@@ -173,19 +168,39 @@ def load_user_actor(config: dict, source: str, spec: EnvSpec, resume=None) -> di
                                   f"hidden {hidden} (config.td3.hidden_sizes): {exc}") from exc
     env = make_env(spec.env_id, grid.max_episode_steps(config, spec.env_id))
     states = np.array([env.reset(seed=s)[0] for s in eval_seeds(0, config["evaluation"]["episodes"])], np.float32)
-    env.close()
-    try:
-        with torch.no_grad():
-            actions = np.asarray(module(torch.as_tensor(states)).detach().float().numpy())
-    except Exception as exc:
-        raise CheckpointError(f"{where}: it fails on a batch of {spec.env_id} observations [{len(states)}, "
-                              f"{spec.obs_dim}] ({type(exc).__name__}: {exc})") from exc
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        try:
+            with torch.no_grad():
+                return np.asarray(module(torch.as_tensor(obs, dtype=torch.float32)).detach().float().numpy())
+        except Exception as exc:
+            raise CheckpointError(f"{where}: it fails on a batch of {spec.env_id} observations {list(obs.shape)} "
+                                  f"({type(exc).__name__}: {exc})") from exc
+
+    actions = act(states)
     if actions.shape != (len(states), spec.act_dim):
+        env.close()
         raise CheckpointError(f"{where}: its actions have shape {actions.shape[1:]}, the env's {spec.act_dim}")
+    # One evaluation episode, as evaluation runs it (each action within the env's bounds): how often the policy
+    # itself leaves them (a policy exported from a code base whose env clipped for it, SB3's, does).
+    obs, _ = env.reset(seed=eval_seeds(0, 1)[0])
+    outside, steps, overshoot, done = 0, 0, 0.0, False
+    while not done:
+        action = act(obs[None])[0]
+        if not np.isfinite(action).all():
+            env.close()
+            raise CheckpointError(f"{where}: its action at step {steps} of an evaluation episode is not finite")
+        excess = float(max(np.max(action - spec.action_high), np.max(spec.action_low - action), 0.0))
+        outside, steps, overshoot = outside + (excess > 1e-6), steps + 1, max(overshoot, excess)
+        obs, _, terminated, truncated, _ = env.step(within_bounds(action, spec.action_low, spec.action_high))
+        done = terminated or truncated
+    env.close()
     if not np.isfinite(actions).all():
         raise CheckpointError(f"{where}: its actions on the evaluation envs' reset states are not finite")
-    if (actions < spec.action_low - 1e-6).any() or (actions > spec.action_high + 1e-6).any():
-        raise CheckpointError(f"{where}: its actions leave the env's bounds [{spec.action_low}, {spec.action_high}]")
+    if outside:
+        print(f"{where}: its actions leave the env's bounds [{spec.action_low.min():g}, {spec.action_high.max():g}] "
+              f"at {outside} of the {steps} steps of an evaluation episode (by up to {overshoot:.3g}); the study "
+              f"clips every action to the bounds, in training and in evaluation", flush=True)
     if resume is not None:
         resume.depends_on(path, file_sha256(path))
     return module.state_dict() if isinstance(module, Actor) else module

@@ -232,7 +232,7 @@ def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
         diverged_at = handle_divergence(config, diverged)
     save_parquet(curve_frame(run.rows, key.identity, diverged_at), key.curve)
     record_config(Path(key.directory), stage, identity, config, settings=job_settings)
-    resume.clear()
+    resume.finish(run.resume_state(), run.buffer, keep=config["resume"]["keep_finished"] and diverged_at is None)
     run.evaluator.close()
 
 

@@ -86,7 +86,7 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
         save_torch({"identity": key.fields, "step": step, "actor": actor, "critic": critic},
                    resume.staged(Path(key.checkpoint(step)).name))
 
-    diverged_at = None
+    diverged_at, final = None, {}
     try:
         if runner is not None:  # not a TD3 variant: the method runs every phase itself
             env, spec = make_training_env(config, env_id)
@@ -100,7 +100,7 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
                           actor_state=actor_state, seed=seed, device=device, label=resume.label,
                           checkpoint_steps=steps, save_checkpoint=save_checkpoint, resume=resume)
         else:
-            rows = _forked_run(config, key, device, steps, save_checkpoint, resume)
+            rows = _forked_run(config, key, device, steps, save_checkpoint, resume, final)
     except Diverged as diverged:
         diverged_at, rows = handle_divergence(config, diverged), diverged.rows
         for step in steps:  # a diverged run has no state to analyse past diverged_at: say so in the file
@@ -110,7 +110,8 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
     resume.place({Path(key.checkpoint(step)).name: Path(key.checkpoint(step)) for step in steps})
     save_parquet(curve_frame(rows, key.identity, diverged_at), key.curve)
     record_config(key.directory, "warmstart", key.fields, config, settings=job_settings, inputs=resume.inputs)
-    resume.clear()
+    keep = config["resume"]["keep_finished"] and diverged_at is None  # (a diverged run does not go on)
+    resume.finish(final.get("state"), final.get("buffer"), keep=keep)
 
 
 def attach_resume(run: OffPolicyRun, resume: Resume) -> None:
@@ -121,8 +122,9 @@ def attach_resume(run: OffPolicyRun, resume: Resume) -> None:
     run.resume = resume
 
 
-def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint, resume: Resume
-                ) -> list[dict]:
+def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint, resume: Resume,
+                final: dict) -> list[dict]:
+    """The policy phase of one warm-start run, forked from its pretraining; `final` gets its last state."""
     path = key.pretrain_checkpoint
     checkpoint = load_torch(path, required=("identity", "settings", "run", "diverged_at"),
                             what="pretraining checkpoint")
@@ -154,4 +156,5 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
             save_checkpoint(step, agent.actor.state_dict(), agent.critic.state_dict())
     run.advance(run.phases.total)
     run.evaluator.close()
+    final.update(state=run.resume_state(), buffer=run.buffer)
     return run.rows
