@@ -99,6 +99,9 @@ def _load_error(tmp_path, override: str) -> str:
     ("seeds: [0.0, 1.0]\n", "config.seeds[0]: 0.0 is not of type 'integer'; 0.0 is a float: write 0"),
     ("td3: {actor_lr: 1.0e30}\n", "config.td3.actor_lr: '1.0e30' is not of type 'number'; YAML reads '1.0e30' as a "
                                   "string (an exponent needs a dot and a sign in YAML 1.1): write 1.0e+30"),
+    # a quoted number (what a list given to Snakemake's --config holds): not YAML's exponent quirk
+    ("seeds: ['0.0', '1.0']\n", "config.seeds[0]: '0.0' is not of type 'integer'; '0.0' is a string, not a number "
+                                 "(quoted in the file, or inside a list given to Snakemake's --config"),
     ("td3: {buffer_size: 1000000000000}\n", "config.td3.buffer_size: 1000000000000 is above the largest accepted "
                                             "value; write at most 100000000"),
     ("phases: {total_steps: 1000000000000}\n", "config.phases.total_steps: 1000000000000 is above the largest "

@@ -298,8 +298,10 @@ def test_a_curve_made_by_hand_with_other_settings_is_refused_naming_the_setting(
     assert result.returncode == 0, result.stderr
     monkeypatch.chdir(tmp_path)
     with pytest.raises(CheckpointError, match=rf"run curve {key.curve} was made with other settings than this "
-                                              r"config's \(method.noise_samples: 60 -> \d+"):
+                                              r"config's \(method.noise_samples: 60 -> \d+") as info:
         aggregate.run(smoke_config)
+    # the command that rebuilds it (a plain snakemake plans only the aggregation again)
+    assert f"snakemake --forcerun warmstart {key.curve}" in str(info.value)
 
 
 @pytest.mark.study
@@ -513,6 +515,38 @@ def test_a_full_disk_under_a_checkpoint_is_named(tmp_path, mounts):
     with pytest.raises(OutputError, match=rf"cannot write {path}: no space left on device"):
         save_torch({"rows": torch.zeros(100_000)}, path)
     assert not list(path.parent.iterdir())
+
+
+@pytest.mark.parametrize("options, message", [
+    ("size=256k", "no space left on device"), ("ro,size=1m", "is not writable (Read-only file system)")],
+    ids=["full", "read-only"])
+def test_a_dataset_export_to_a_full_or_read_only_disk_is_named_not_a_crash(tmp_path, mounts, options, message):
+    """rollout's Minari export onto a full disk segfaulted (exit 139, 225 lines of h5py tracebacks) and left its
+    temp dir behind; onto a read-only one it ended in a raw OSError."""
+    from wsrl import minari_io
+    from wsrl.envs import make_env
+
+    rng = np.random.default_rng(0)
+    n, steps = 2000, 100
+    arrays = {"obs": rng.standard_normal((n, 17)).astype(np.float32),
+              "next_obs": rng.standard_normal((n, 17)).astype(np.float32),
+              "action": rng.uniform(-1, 1, (n, 6)).astype(np.float32), "reward": np.zeros(n, np.float32),
+              "terminated": np.zeros(n, bool), "truncated": np.tile(np.r_[np.zeros(steps - 1, bool), True], n // steps),
+              "episode": np.repeat(np.arange(n // steps), steps)}
+    _mount_tmpfs(tmp_path / "small", options)
+    mounts.append(tmp_path / "small")
+    target = tmp_path / "small" / "expert-5-v0"
+    code = ("import sys, numpy as np; sys.path.insert(0, sys.argv[1]); from wsrl import minari_io; "
+            "from wsrl.envs import make_env; a = dict(np.load(sys.argv[2]));"
+            "minari_io.write_dataset(a, make_env('HalfCheetah-v5', 100), 'HalfCheetah-v5', '5', 'a test', sys.argv[3], "
+            "0.0, 1.0)")
+    np.savez(tmp_path / "arrays.npz", **arrays)
+    result = subprocess.run([sys.executable, "-c", code, str(REPO), str(tmp_path / "arrays.npz"), str(target)],
+                            capture_output=True, text=True)  # (its own process: a segfault must not take pytest)
+    assert result.returncode == 1 and result.returncode != -11, result.stderr[-2000:]
+    assert f"OutputError: cannot write {target}" in result.stderr and message in result.stderr, result.stderr[-2000:]
+    assert not list((tmp_path / "small").iterdir()), "no temp dir is left behind"
+    del minari_io, make_env
 
 
 def test_json_reports_are_valid_json_whatever_the_numbers(tmp_path):

@@ -77,6 +77,8 @@ def test_a_dataset_source_is_read_as_its_transitions(tmp_path):
     ("env", "it was recorded on env 'Hopper-v5', not HalfCheetah-v5; if it may differ, say why"),
     ("non-finite", "has non-finite actions"),
     ("bounds", "episode 0's actions leave the dataset's own action space [-1, 1] (by up to 3.97)"),
+    ("truncated", "its episodes are unreadable (OSError: Unable to synchronously open file (truncated file"),
+    ("garbage", "the dataset's files are truncated or corrupt: make or download it again"),
 ])
 def test_a_bad_dataset_is_refused_naming_it_and_what_is_wrong(tmp_path, case, message):
     if case == "missing":
@@ -88,6 +90,10 @@ def test_a_bad_dataset_is_refused_naming_it_and_what_is_wrong(tmp_path, case, me
     elif case == "bounds":  # five times the bounds: accepted without a word before
         arrays = _demonstrations()
         path = _dataset(tmp_path, arrays={**arrays, "action": 5.0 * arrays["action"]})
+    elif case in ("truncated", "garbage"):  # h5py's raw OSError, exit 1, no dataset named before
+        path = _dataset(tmp_path)
+        (data,) = Path(path).rglob("*.hdf5")
+        data.write_bytes(data.read_bytes()[: data.stat().st_size // 2] if case == "truncated" else b"garbage" * 99)
     else:
         path = _dataset(tmp_path, arrays=_demonstrations(poison="action"))
     config = _config(mine={"kind": "dataset", "env": ENV, "dataset": path})

@@ -130,7 +130,11 @@ def _number_hint(value, expected) -> str:
             mantissa, _, exponent = repr(number).partition("e")
             written = (mantissa if "." in mantissa else mantissa + ".0") + (f"e{'' if exponent[0] in '+-' else '+'}"
                                                                            f"{exponent}" if exponent else "")
-        return f"; YAML reads {value!r} as a string (an exponent needs a dot and a sign in YAML 1.1): write {written}"
+        if "e" in value.lower():  # 1e-3, 1.0e30: strings to YAML 1.1
+            return (f"; YAML reads {value!r} as a string (an exponent needs a dot and a sign in YAML 1.1): write "
+                    f"{written}")
+        return (f"; {value!r} is a string, not a number (quoted in the file, or inside a list given to Snakemake's "
+                f"--config, which reads a list's items as strings): write {written}, in a config file")
     return ""
 
 

@@ -50,7 +50,7 @@ class OutputError(RuntimeError):
     """An output cannot be written (unwritable directory, full disk); the message names the path."""
 
 
-def _write_error(path: Path, exc: BaseException) -> OutputError:
+def write_error(path: Path, exc: BaseException) -> OutputError:
     parent = path.parent
     code = getattr(exc, "errno", None)
     if code in (errno.EACCES, errno.EPERM, errno.EROFS):
@@ -85,7 +85,7 @@ def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Pa
             os.close(fd)
             tmp = Path(name)
     except OSError as exc:
-        raise _write_error(path, exc) from exc
+        raise write_error(path, exc) from exc
     try:
         yield tmp
         try:
@@ -94,7 +94,7 @@ def atomic_path(path: str | os.PathLike, directory: bool = False) -> Iterator[Pa
                 shutil.rmtree(path)
             os.replace(tmp, path)
         except OSError as exc:
-            raise _write_error(path, exc) from exc
+            raise write_error(path, exc) from exc
     except BaseException:
         if tmp.is_dir():
             shutil.rmtree(tmp, ignore_errors=True)
@@ -134,7 +134,7 @@ def writing(path: str | os.PathLike) -> Iterator[Path]:
         try:
             yield tmp
         except (OSError, RuntimeError) as exc:  # measured before the temp file is removed
-            raise _write_error(path, exc) from exc
+            raise write_error(path, exc) from exc
 
 
 # --- checksums -----------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from wsrl import grid
-from wsrl.io import CheckpointError
+from wsrl.io import CheckpointError, OutputError, write_error
 
 DATASETS = "data/minari"  # the study's MINARI_DATASETS_PATH
 
@@ -73,13 +73,24 @@ def write_dataset(arrays: dict, env, env_id: str, level: str, description: str, 
     from minari.data_collector.episode_buffer import EpisodeBuffer
 
     target = Path(target)
-    target.parent.mkdir(parents=True, exist_ok=True)
     name = dataset_name or dataset_id(env_id, level)
     obs_dim = arrays["obs"].shape[1]
     buffers = [EpisodeBuffer(id=e["id"], observations=e["observations"], actions=e["actions"], rewards=e["rewards"],
                              terminations=e["terminations"], truncations=e["truncations"], infos={})
                for e in episodes_of(arrays)]
-    root = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)).resolve()  # (Minari needs it absolute)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        root = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent)).resolve()  # (Minari: absolute)
+    except OSError as exc:  # a read-only or unwritable directory
+        raise write_error(target, exc) from exc
+    # h5py crashes the process (a segfault in its deallocators) when the disk fills while it writes: the room it
+    # needs (the arrays, with the observations twice, and HDF5's overhead) is checked before it starts.
+    needed = 2 * sum(np.asarray(a).nbytes for a in arrays.values()) + (8 << 20)
+    free = shutil.disk_usage(target.parent).free
+    if free < needed:
+        shutil.rmtree(root, ignore_errors=True)
+        raise OutputError(f"cannot write {target}: no space left on device ({free / 1e6:.1f} MB free in "
+                          f"{target.parent}, the dataset needs about {needed / 1e6:.1f} MB)")
     previous = os.environ.get("MINARI_DATASETS_PATH")
     try:
         os.environ["MINARI_DATASETS_PATH"] = str(root)
@@ -95,6 +106,8 @@ def write_dataset(arrays: dict, env, env_id: str, level: str, description: str, 
         if target.exists():
             shutil.rmtree(target)
         os.replace(built, target)
+    except OSError as exc:  # the disk filled, or the directory went read-only, while it was written
+        raise write_error(target, exc) from exc
     finally:
         if previous is None:
             os.environ.pop("MINARI_DATASETS_PATH", None)
@@ -172,7 +185,11 @@ def read_dataset(config: dict, source: str, spec) -> Demonstrations:
     if recorded_id != spec.env_id and not entry.get("env_differs"):
         raise CheckpointError(f"{where}: it was recorded on env {recorded_id!r}, not {spec.env_id}; if it may differ, "
                               f"say why in config.behaviour.{source}.env_differs")
-    episodes = list(dataset.iterate_episodes())
+    try:
+        episodes = list(dataset.iterate_episodes())
+    except Exception as exc:  # a truncated or garbage HDF5 file (h5py's OSError, RuntimeError): say which dataset
+        raise CheckpointError(f"{where}: its episodes are unreadable ({type(exc).__name__}: {exc}); the dataset's "
+                              f"files are truncated or corrupt: make or download it again") from exc
     if not episodes:
         raise CheckpointError(f"{where} holds no episode")
     obs, actions, returns = [], [], []

@@ -57,9 +57,13 @@ def check_settings(key: grid.RunKey, config: dict) -> None:
                 else settings.warmstart(config, key))
     differ = differences(json.loads(json.dumps(recorded, sort_keys=True)), expected)
     if differ:
+        rule = ("warmstart" if not key.from_scratch else "td3_baseline" if key.method == grid.SCRATCH_TD3
+                else "scratch_baseline")
         raise CheckpointError(f"run curve {key.curve} was made with other settings than this config's "
                               f"({'; '.join(differ[:5])}{' ...' if len(differ) > 5 else ''}; recorded in {path}): "
-                              f"rebuild it through Snakemake")
+                              f"rebuild it through Snakemake with `snakemake --forcerun {rule} {key.curve}` (a plain "
+                              f"rerun plans only the aggregation, the curve being newer than its inputs), or delete "
+                              f"it and rerun")
 
 
 def run(config: dict, env: str | None = None) -> None:
