@@ -201,6 +201,31 @@ def test_adding_an_expert_level_plans_only_that_levels_jobs(smoke_study, smoke):
 
 
 @pytest.mark.study
+def test_changing_an_experts_candidates_reruns_only_the_levels_it_can_affect(smoke_study, smoke):
+    """A seed appended to the candidates, or the candidates cut to the ones tried (`seeds: [0, 1]` -> `seed: 0`
+    where seed 0 made the experts), or a larger budget, cannot make another candidate's run an expert: nothing
+    reruns (it re-planned every level of the env: 2 experts, 2 rollouts, 2 BC, 40 pretrainings, 72 runs). A new
+    candidate put before the expert's seed may: that level's expert, and what is built on it, reruns."""
+    env = "HalfCheetah-v5"
+    candidates = smoke["envs"][env]["expert"]["seeds"]
+    used = {level: yaml.safe_load((smoke_study / grid.recorded_config(grid.EXPERT_DIR.format(env=env, level=level))
+                                   ).read_text())["arguments"] for level in grid.levels(smoke, env)}
+    fresh = max(candidates) + 1
+    for change in ([*candidates, fresh], None):
+        config = copy.deepcopy(smoke)
+        if change is None:  # the longest run's candidates and a raised budget
+            tried = max((a["candidates"] for a in used.values()), key=len)
+            config["envs"][env]["expert"].update(seeds=[c["seed"] for c in tried], max_steps=80000)
+        else:
+            config["envs"][env]["expert"]["seeds"] = change
+        assert _planned(smoke_study, config) == {}, change
+    config = copy.deepcopy(smoke)
+    config["envs"][env]["expert"]["seeds"] = [fresh, *candidates]
+    planned = _planned(smoke_study, config)
+    assert planned["train_expert"] == len(used) and planned["rollout"] == len(used)
+
+
+@pytest.mark.study
 def test_a_study_without_diagnostics_builds_without_their_tables(smoke_study, smoke, tmp_path):
     """`diagnostics: {envs: []}`: no diagnose job, no diagnostics table or figure, and the study still builds
     (it failed with `No objects to concatenate` in diagnostics_tables)."""

@@ -57,22 +57,69 @@ def _base(config: dict, base: str, from_scratch: bool = False) -> dict:
     return {"base": base, "td3": td3, **sections}
 
 
+STOP_RULES = ("seeds", "max_steps", "plateau_evaluations", "plateau_min_gain")  # which candidate's run it is
+
+
 @_canonical
 def train_expert(config: dict, env: str, level: str) -> dict:
     """The expert of one level: TD3 from scratch with the expert seed up to the first evaluation at or above
     the level. With one seed `expert.max_steps` is a budget, not a setting: a run that reaches its level within
     it is the same run whatever the budget, and one that does not has no output (raising the budget continues
-    it). With candidate seeds the budget and the plateau rule decide which candidate's run it is."""
+    it). With candidate seeds the budget and the plateau rule decide which candidate's run it is. A made
+    expert keeps its settings when the change cannot make another candidate's run the expert (`_unaffected`)."""
     common = {**_runtime(config, env), "td3": config["td3"], "evaluation": config["evaluation"],
               "level": grid.level_value(config, env, level)}
     seeds, expert = grid.expert_seeds(config, env), config["envs"][env]["expert"]
     if len(seeds) == 1:  # one seed: what it reaches does not depend on where it would have been stopped
-        return {**common, "seed": seeds[0]}
-    # Candidates: which one's run is the expert depends on where each earlier one stops.
-    rule = {"seeds": seeds, "max_steps": expert["max_steps"], "plateau_evaluations": expert.get("plateau_evaluations")}
-    if expert.get("plateau_min_gain"):  # (only when not 0: a built study without it keeps its experts)
-        rule["plateau_min_gain"] = expert["plateau_min_gain"]
-    return {**common, **rule}
+        rule, own = {"seeds": seeds}, {**common, "seed": seeds[0]}
+    else:  # candidates: which one's run is the expert depends on where each earlier one stops
+        rule = {"seeds": seeds, "max_steps": expert["max_steps"],
+                "plateau_evaluations": expert.get("plateau_evaluations")}
+        if expert.get("plateau_min_gain"):  # (only when not 0: a built study without it keeps its experts)
+            rule["plateau_min_gain"] = expert["plateau_min_gain"]
+        own = {**common, **rule}
+    made = _unaffected(config, env, level, json.loads(json.dumps(common, sort_keys=True)), rule)
+    return made if made is not None else own
+
+
+def _unaffected(config: dict, env: str, level: str, common: dict, rule: dict) -> dict | None:
+    """The settings a made expert of this level was recorded with, when the config's candidates would make the
+    same run the expert; else None. That holds when the candidates tried before it are still first, in order,
+    and either the stop rules are as they were, or the expert is the first candidate and, replayed on its saved
+    curve, the new rules still let it reach the level where it did (`seed: 0` -> `seeds: [0, 1]`, a seed
+    appended, a budget raised). Only a level the change can affect reruns."""
+    directory = grid.EXPERT_DIR.format(env=env, level=level)
+    recorded_path, curve_path = Path(grid.recorded_config(directory)), Path(grid.EXPERT_CURVE.format(env=env,
+                                                                                                      level=level))
+    if not (recorded_path.is_file() and curve_path.is_file() and Path(grid.snapshot_path(env, level)).is_file()):
+        return None
+    try:
+        import yaml
+
+        recorded = yaml.safe_load(recorded_path.read_text()) or {}
+        made, tried = recorded["settings"], [c["seed"] for c in recorded["arguments"]["candidates"]]
+    except (OSError, KeyError, TypeError, ValueError):  # no provenance to go by: the rule's own settings
+        return None
+    same_run = {k: v for k, v in made.items() if k not in (*STOP_RULES, "seed")} == common
+    if not same_run or rule["seeds"][:len(tried)] != tried:
+        return None
+    if len(rule["seeds"]) == 1:
+        return made  # one seed, the one that made it (a budget is no setting of a seed's own run)
+    if all(made.get(k) == rule.get(k) for k in STOP_RULES if k != "seeds") and "seeds" in made:
+        return made  # the same candidates stop where they stopped: only later candidates changed
+    if len(tried) != 1:
+        return None  # a candidate before the expert's stopped under other rules; its run is gone, so it reruns
+    import pandas as pd
+
+    from wsrl.stages.train_expert import _progress  # (the rule itself, on the saved curve; imported here: the
+    # stages import this module)
+
+    rows = pd.read_parquet(curve_path).to_dict("records")
+    min_gain = rule.get("plateau_min_gain", 0.0) * abs(common["level"])
+    replay = _progress(rows, common["level"], rule["plateau_evaluations"], config["evaluation"]["every_steps"],
+                       config["td3"]["random_steps"], min_gain)
+    reached = replay["reached"]
+    return made if reached is not None and reached["step"] == rows[-1]["step"] <= rule["max_steps"] else None
 
 
 @_canonical
@@ -80,8 +127,7 @@ def expert_candidate(config: dict, env: str, level: str, seed: int) -> dict:
     """One candidate seed's run: what its resume state must match (its seed, not the list it is tried from;
     the plateau rule decides only where it stops, like max_steps)."""
     job = train_expert(config, env, level)
-    stop_rules = ("seeds", "max_steps", "plateau_evaluations", "plateau_min_gain")
-    return {**{k: v for k, v in job.items() if k not in stop_rules}, "seed": seed}
+    return {**{k: v for k, v in job.items() if k not in STOP_RULES}, "seed": seed}
 
 
 @_canonical
