@@ -330,6 +330,53 @@ def test_a_curve_made_by_hand_with_other_settings_is_refused_naming_the_setting(
 
 
 @pytest.mark.study
+def test_a_bc_actor_rebuilt_by_hand_with_other_settings_is_refused_naming_the_setting(smoke_study, smoke_config,
+                                                                                     tmp_path):
+    """The issue's probe: `python -m wsrl bc ... --config smoke.yaml bc50.yaml` replaced the BC actor, and 12
+    pretrainings and 18 runs were rebuilt from it without a word (R_0 moved from 11.3 to 46.9)."""
+    study_copy(smoke_study, tmp_path, "bc", "pretrain")
+    key = next(k for k in grid.warmstart_runs(smoke_config) if k.method == "ws_td3" and k.env == "HalfCheetah-v5")
+    other = copy.deepcopy(smoke_config)
+    other["bc"]["steps"] = 50
+    assert _wsrl(tmp_path, other, "bc", "--env", key.env, "--level", key.level).returncode == 0
+    result = _wsrl(tmp_path, smoke_config, "pretrain", "--env", key.env, "--level", key.level, "--source", key.source,
+                   "--pretrain", key.pretrain, "--seed", str(key.seed))
+    actor = grid.BC_ACTOR.format(env=key.env, level=key.level)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert (f"BC actor {actor} was made with other settings than this config's (steps: 50 -> "
+            f"{smoke_config['bc']['steps']}") in result.stderr, result.stderr
+    assert f"snakemake --forcerun bc {actor}" in result.stderr
+
+
+@pytest.mark.study
+@pytest.mark.parametrize("kind", ["expert", "demonstrations", "BC actor", "BC actor of dataset source"])
+def test_every_input_made_with_other_settings_is_refused_by_the_stage_that_reads_it(smoke_study, smoke_config,
+                                                                                   tmp_path, kind):
+    """Each input a stage reads carries the settings its stage recorded; a file made with another config's (here:
+    its record says so) is refused by name, with the setting, whatever reads it."""
+    study_copy(smoke_study, tmp_path, "experts", "demos", "bc", "bc_sources", "pretrain")
+    env, level = "HalfCheetah-v5", "5"
+    directory, downstream = {
+        "expert": (grid.EXPERT_DIR.format(env=env, level=level), ("rollout", "--env", env, "--level", level)),
+        "demonstrations": (grid.DEMOS_DIR.format(env=env, level=level), ("bc", "--env", env, "--level", level)),
+        "BC actor": (grid.BC_DIR.format(env=env, level=level),
+                     ("pretrain", "--env", env, "--level", level, "--source", "bc", "--pretrain", "actor", "--seed",
+                      "0")),
+        "BC actor of dataset source": (
+            grid.BC_SOURCE_DIR.format(env="LunarLanderContinuous-v3", source="lander_demos"),
+            ("pretrain", "--env", "LunarLanderContinuous-v3", "--level", "external", "--source", "lander_demos",
+             "--pretrain", "actor", "--seed", "0"))}[kind]
+    record = tmp_path / grid.recorded_config(directory)
+    content = yaml.safe_load(record.read_text())
+    content["settings"]["torch_threads"] = 7  # a setting every stage records
+    record.write_text(yaml.safe_dump(content))
+    result = _wsrl(tmp_path, smoke_config, *downstream)
+    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert f"{kind} " in result.stderr and "was made with other settings than this config's (torch_threads: 7 -> 1" \
+        in result.stderr and str(grid.recorded_config(directory)) in result.stderr, result.stderr
+
+
+@pytest.mark.study
 def test_diverged_runs_are_no_evidence_in_any_table(smoke_study, smoke, tmp_path, monkeypatch):
     """ppo_ws with lr 1e30: every PPO run diverges at the first policy update. The findings said claim f was
     supported, run_metrics said recovered with a drop of 0, comparisons P(improvement) 1."""

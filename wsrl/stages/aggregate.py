@@ -8,7 +8,6 @@ settings of its run, its identity columns against its path, its length against t
 
 from __future__ import annotations
 
-import json
 
 import pandas as pd
 
@@ -16,8 +15,7 @@ from wsrl import grid, settings
 from wsrl.io import CheckpointError, load_parquet, save_parquet
 from wsrl.metrics import compare, evaluation_steps, run_table, summarise
 from wsrl.statistics import Intervals
-from wsrl.resume import differences
-from wsrl.stages.common import StageError, record_config, recorded_settings
+from wsrl.stages.common import StageError, made_with_other_settings, record_config
 from wsrl.tables import CURVE, typed_frame
 
 
@@ -51,19 +49,11 @@ def check_curve(frame: pd.DataFrame, key: grid.RunKey, config: dict) -> pd.DataF
 def check_settings(key: grid.RunKey, config: dict) -> None:
     """A run's curve must come from this config's settings of that run (a stage run by hand with other
     settings replaces a curve without Snakemake knowing): its recorded settings are compared, key by key."""
-    path = grid.recorded_config(key.directory)
-    recorded = recorded_settings(path, "run config")
     expected = (settings.scratch_baseline(config, key.env, key.method) if key.from_scratch
                 else settings.warmstart(config, key))
-    differ = differences(json.loads(json.dumps(recorded, sort_keys=True)), expected)
-    if differ:
-        rule = ("warmstart" if not key.from_scratch else "td3_baseline" if key.method == grid.SCRATCH_TD3
-                else "scratch_baseline")
-        raise CheckpointError(f"run curve {key.curve} was made with other settings than this config's "
-                              f"({'; '.join(differ[:5])}{' ...' if len(differ) > 5 else ''}; recorded in {path}): "
-                              f"rebuild it through Snakemake with `snakemake --forcerun {rule} {key.curve}` (a plain "
-                              f"rerun plans only the aggregation, the curve being newer than its inputs), or delete "
-                              f"it and rerun")
+    rule = ("warmstart" if not key.from_scratch else "td3_baseline" if key.method == grid.SCRATCH_TD3
+            else "scratch_baseline")
+    made_with_other_settings(key.curve, grid.recorded_config(key.directory), expected, "run curve", rule)
 
 
 def run(config: dict, env: str | None = None) -> None:

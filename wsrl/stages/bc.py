@@ -17,7 +17,7 @@ from wsrl import grid, minari_io, settings
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, save_json, save_torch
 from wsrl.nets import Actor
-from wsrl.stages.common import make_training_env, record_config, setup_torch
+from wsrl.stages.common import check_input, make_training_env, record_config, setup_torch
 
 
 def load_demonstrations(path: str | Path) -> dict:
@@ -79,6 +79,7 @@ def _save(actor, spec, config, identity: dict, report: dict, actor_path: str, re
 
 def run(config: dict, env_id: str, level: str) -> None:
     device = setup_torch(config)
+    check_input(config, "demonstrations", env_id, level)
     demos = load_demonstrations(grid.DEMOS.format(env=env_id, level=level))
     actor, spec, steps, full_mse, result = train(config, env_id, demos["obs"], demos["action"],
                                                  f"{env_id} level {level}", device)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import json
 import platform
 import warnings
 from pathlib import Path
@@ -12,7 +13,7 @@ import numpy as np
 import torch
 import yaml
 
-from wsrl import bases, grid, methods
+from wsrl import bases, grid, methods, settings
 from wsrl.buffer import ReplayBuffer
 from wsrl.divergence import Diverged
 from wsrl.envs import EnvSpec, env_spec, eval_seeds, make_env, within_bounds
@@ -20,6 +21,7 @@ from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, file_sha256, load_torch, save_yaml
 from wsrl.loop import OffPolicyRun, Phases
 from wsrl.nets import Actor
+from wsrl.resume import differences
 from wsrl.td3 import TD3
 
 
@@ -116,6 +118,43 @@ def recorded_settings(path: str | Path, what: str) -> dict:
         raise CheckpointError(f"{what} {path} records no settings (written by an older wsrl); rebuild the outputs "
                               f"next to it")
     return recorded["settings"]
+
+
+def made_with_other_settings(target: str, recorded_at: str | Path, expected: dict, what: str, rule: str) -> None:
+    """Refuse a file its stage made with other settings than this config's for it (a stage run by hand with
+    another config replaces a file without Snakemake knowing): its recorded settings, compared key by key."""
+    recorded = json.loads(json.dumps(recorded_settings(recorded_at, f"{what}'s config"), sort_keys=True))
+    differ = differences(recorded, expected)
+    if differ:
+        raise CheckpointError(f"{what} {target} was made with other settings than this config's "
+                              f"({'; '.join(differ[:5])}{' ...' if len(differ) > 5 else ''}; recorded in "
+                              f"{recorded_at}): rebuild it through Snakemake with `snakemake --forcerun {rule} "
+                              f"{target}` (a plain rerun does not see it: the file is newer than its inputs), or "
+                              f"delete it and rerun")
+
+
+def check_input(config: dict, kind: str, env_id: str, level: str | None = None, source: str | None = None) -> None:
+    """An input a stage reads was made with this config's settings for it: the expert of a level, its
+    demonstrations, its BC actor, or the BC actor of a dataset source (the files each stage recorded next to
+    them, wsrl.settings); else a CheckpointError naming the setting, the file and the command that rebuilds it."""
+    if kind == "expert":
+        directory, expected, target, rule = (grid.EXPERT_DIR.format(env=env_id, level=level),
+                                             settings.train_expert(config, env_id, level),
+                                             grid.snapshot_path(env_id, level), "train_expert")
+    elif kind == "demonstrations":
+        directory, expected, target, rule = (grid.DEMOS_DIR.format(env=env_id, level=level),
+                                             settings.rollout(config, env_id),
+                                             grid.DEMOS.format(env=env_id, level=level), "rollout")
+    elif kind == "BC actor":
+        directory, expected, target, rule = (grid.BC_DIR.format(env=env_id, level=level), settings.bc(config, env_id),
+                                             grid.BC_ACTOR.format(env=env_id, level=level), "bc")
+    elif kind == "BC actor of dataset source":
+        directory, expected, target, rule = (grid.BC_SOURCE_DIR.format(env=env_id, source=source),
+                                             settings.bc_source(config, env_id, source),
+                                             grid.BC_SOURCE_ACTOR.format(env=env_id, source=source), "bc_source")
+    else:
+        raise ValueError(f"no recorded settings to check for {kind!r}")
+    made_with_other_settings(target, grid.recorded_config(directory), expected, kind, rule)
 
 
 def behavioural_actor_path(config: dict, env_id: str, level: str, source: str) -> tuple[str, str]:
@@ -251,4 +290,5 @@ def load_behavioural_actor(config: dict, env_id: str, level: str, source: str, s
     if external is not None and external["kind"] == "actor":
         return load_user_actor(config, source, spec, resume)
     path, what = behavioural_actor_path(config, env_id, level, source)
+    check_input(config, "expert" if source == "expert" else what, env_id, level, source)
     return load_actor_state(path, spec, config, what, resume)

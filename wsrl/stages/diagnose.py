@@ -29,7 +29,8 @@ from wsrl import grid, settings
 from wsrl.envs import training_seed
 from wsrl.io import load_parquet, load_torch, save_parquet
 from wsrl.nets import Actor, TwinCritic
-from wsrl.stages.common import StageError, load_behavioural_actor, make_training_env, record_config, setup_torch
+from wsrl.stages.common import (StageError, check_input, load_behavioural_actor, make_training_env, record_config,
+                                setup_torch)
 from wsrl.tables import CRITICS, DIAGNOSTICS, FROZEN_SETS, typed_frame
 
 EPISODE_STREAM = 3  # env-reset stream of the sampled behavioural episode
@@ -105,6 +106,7 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
     pretrain = load_torch(diagnosed.pretrain_checkpoint, required=("run.agent.critic", "run.buffer.rows", "run.rows"),
                           what="pretraining checkpoint")["run"]
     snapshot_path = grid.snapshot_path(env_id, level)
+    check_input(config, "expert", env_id, level)
     expert = load_torch(snapshot_path, required=("agent.critic",), what="expert snapshot")["agent"]
     critics = {}
     for name, state in (("Q_NL", pretrain["agent"]["critic"]), ("Q_beta", expert["critic"])):

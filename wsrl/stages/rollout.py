@@ -15,7 +15,7 @@ from wsrl.config import digest as config_digest
 from wsrl.io import writing
 from wsrl.nets import Actor
 from wsrl.scripted import scripted_expert
-from wsrl.stages.common import load_actor_state, make_training_env, record_config, setup_torch
+from wsrl.stages.common import check_input, load_actor_state, make_training_env, record_config, setup_torch
 
 
 def expert_policy(config: dict, env_id: str, level: str, spec, device):
@@ -23,6 +23,7 @@ def expert_policy(config: dict, env_id: str, level: str, spec, device):
     if grid.is_scripted(config, env_id):
         return scripted_expert(env_id), f"scripted:{env_id}"
     path = grid.snapshot_path(env_id, level)
+    check_input(config, "expert", env_id, level)
     hidden = config["td3"]["hidden_sizes"]
     actor = Actor(spec.obs_dim, spec.act_dim, hidden, spec.action_low, spec.action_high).to(device)
     actor.load_state_dict(load_actor_state(path, spec, config, what="expert snapshot"))

@@ -22,7 +22,7 @@ from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
 from wsrl.loop import FORK_STREAM, START_STREAM, OffPolicyRun, Phases
 from wsrl.resume import Resume
-from wsrl.stages.common import (StageError, behavioural_actor_path, build_agent, handle_divergence,
+from wsrl.stages.common import (StageError, behavioural_actor_path, build_agent, check_input, handle_divergence,
                                 load_behavioural_actor, make_training_env, new_off_policy_run, record_config,
                                 setup_torch, start_from_behaviour)
 from wsrl.tables import curve_frame
@@ -41,6 +41,8 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
     agent = build_agent(method, grid.parse_alpha(alpha_tag), spec, config, device, seed, base)
     start_from_behaviour(agent, config, env_id, level, source, spec, resume, method)
     run = new_off_policy_run(config, env_id, seed, agent, env, Phases.warm_start(config["phases"]), label=label)
+    if methods.CRITIC in loads or methods.BUFFER in loads:
+        check_input(config, "expert", env_id, level)
     if methods.CRITIC in loads:
         path = grid.snapshot_path(env_id, level)
         required = tuple(f"agent.{name}" for name in ("critic", "critic_target", "critic_opt"))
