@@ -488,6 +488,8 @@ def test_no_study_file_runs_code_when_it_is_read(smoke_study, smoke_config, tmp_
               "BC actor": tmp_path / grid.BC_ACTOR.format(env=key.env, level=key.level),
               "expert snapshot": tmp_path / grid.snapshot_path(key.env, key.level)}[kind]
     assert target.is_file()
+    if kind == "expert snapshot":  # (a warm start reads the expert's critic from its pretraining: rollout reads it)
+        args = ("rollout", "--env", key.env, "--level", key.level)
     for with_sidecar in (True, False):
         marker = tmp_path / f"marker-{with_sidecar}"
         _malicious(target, marker, with_sidecar)

@@ -51,11 +51,11 @@ COMPARISON_DTYPES = {
     "ci_high": "float64", "prob_greater": "float64", "prob_improvement": "float64",
 }
 FINDINGS_DTYPES = {
-    "claim": "string", "statement": "string", "quote": "string", "env": "string", "expert_level": "string",
-    "source": "string", "method": "string", "alpha": "float64", "quantity": "string", "value": "float64",
-    "ci_low": "float64", "ci_high": "float64", "threshold": "float64", "expected": "string", "n_seeds": "int64",
-    "n_diverged": "int64", "family": "int64", "p_value": "float64", "interval_method": "string",
-    "coverage": "float64", "notes": "string", "verdict": "string",
+    "claim": "string", "scope": "string", "statement": "string", "quote": "string", "env": "string",
+    "expert_level": "string", "source": "string", "method": "string", "alpha": "float64", "quantity": "string",
+    "value": "float64", "ci_low": "float64", "ci_high": "float64", "threshold": "float64", "expected": "string",
+    "n_seeds": "int64", "n_diverged": "int64", "family": "int64", "p_value": "float64", "p_contradict": "float64",
+    "interval_method": "string", "coverage": "float64", "notes": "string", "verdict": "string",
 }
 PAPER_COMPARISON_DTYPES = {
     "env": "string", "paper_env": "string", "expert_level": "string", "source": "string", "method": "string",
