@@ -245,14 +245,15 @@ def load_torch(path: str | os.PathLike, required: tuple[str, ...] = (), what: st
     try:
         with torch.serialization.safe_globals(_safe_globals()):
             obj = torch.load(path, map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:  # a class or callable no wsrl file holds: never run
+    except Exception as exc:
         found = [line.strip().rstrip(".") for line in str(exc).splitlines() if "GLOBAL" in line or
                  "Unsupported global" in line]
-        raise CheckpointError(f"{what} {path} holds objects that are not tensors, numbers, strings or arrays, "
-                              f"which no wsrl file does; refused without running them"
-                              + (f" ({found[0]})" if found else "")) from exc
-    except Exception as exc:  # corrupt or truncated file: say which one
-        raise CheckpointError(f"{what} {path} is unreadable ({type(exc).__name__}: {exc})") from exc
+        if isinstance(exc, pickle.UnpicklingError) and found:  # a class or callable no wsrl file holds: never run
+            raise CheckpointError(f"{what} {path} holds objects that are not tensors, numbers, strings or arrays, "
+                                  f"which no wsrl file does; refused without running them ({found[0]})") from exc
+        # corrupt or truncated bytes (the unpickler's "Unsupported operand", a bad zip): say which file
+        message = str(exc).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0].strip()
+        raise CheckpointError(f"{what} {path} is unreadable ({type(exc).__name__}: {message})") from exc
     if not isinstance(obj, dict):
         raise CheckpointError(f"{what} {path} does not hold a dict (got {type(obj).__name__})")
     stored = obj.pop(CHECKSUM_KEY, None)
