@@ -39,6 +39,7 @@ any contradicted.
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import sys
 from collections import Counter
@@ -276,8 +277,10 @@ def main() -> None:
     parser.add_argument("--model", choices=simulated.MODELS, nargs="+", default=["normal"])
     parser.add_argument("--scenario", choices=SCENARIOS, nargs="+", default=list(SCENARIOS))
     parser.add_argument("--method", default="student_t")
+    parser.add_argument("--csv", type=Path, help="also write every share printed to this CSV (README's tables)")
     args = parser.parse_args()
     intervals = Intervals(0.95, args.method, 2000, 0)
+    rows = []
     for scenario in args.scenario:
         for model in args.model:
             print(f"\nscenario {scenario}, noise model {model}: share of {args.studies} studies saying 'supported' / "
@@ -292,7 +295,16 @@ def main() -> None:
                 for n in args.seeds:
                     s, c = shares[n].get(name, (math.nan, math.nan))
                     cells.append(f"{s:>6.1%} / {c:>5.1%}")
+                    rows.append({"scenario": scenario, "model": model, "method": args.method, "seeds": n,
+                                 "studies": args.studies, "name": name, "supported": f"{s:.4f}",
+                                 "contradicted": f"{c:.4f}"})
                 print(f"{name[:90]:90s} " + " ".join(cells), flush=True)
+    if args.csv is not None and rows:
+        with open(args.csv, "w", newline="") as out:
+            writer = csv.DictWriter(out, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        print(f"wrote {args.csv} ({len(rows)} rows)")
 
 
 if __name__ == "__main__":

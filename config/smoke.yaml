@@ -106,6 +106,8 @@ envs:
       seeds: [0, 1, 2]
       levels: [5, 30]
       max_steps: 40000
+    level_methods:     # the second level: Fig 1's variants and CCL-PQD (Fig 2 and the tables by level)
+      30: [ws_td3, ws_td3_q, ws_td3_qbuf, ccl_pqd]
   FetchPush-v4:
     expert: {kind: scripted}
     demo_episodes: 10

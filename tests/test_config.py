@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import copy
+import subprocess
+import sys
 
 import pytest
 import yaml
 
-from helpers import REPO, snakemake
+from helpers import REPO, SMOKE_CONFIG, snakemake
 from wsrl import config as study_config
-from wsrl import grid
+from wsrl import grid, methods
 
 CONFIGS = ["config.yaml", "smoke.yaml", "paper.yaml"]
 
@@ -46,6 +48,12 @@ def _error(config: dict) -> str:
          "config.envs.HalfCheetah-v5.expert.levels"),
         (lambda c: c["envs"]["FetchPush-v4"].update(methods=["ws_td3_q"]), "config.envs.FetchPush-v4.methods"),
         (lambda c: c["envs"]["FetchPush-v4"].update(sources=["expert"]), "config.envs.FetchPush-v4.sources"),
+        (lambda c: c["envs"]["HalfCheetah-v5"]["level_methods"].update({31: ["ws_td3"]}),
+         "config.envs.HalfCheetah-v5.level_methods: 31"),
+        (lambda c: c["envs"]["HalfCheetah-v5"]["level_methods"].update({30: ["ccl_pqd", "ppo_ws"]}),
+         "config.envs.HalfCheetah-v5.level_methods.30"),
+        (lambda c: c["envs"]["FetchPush-v4"].update(level_methods={"scripted": ["ws_td3"]}),
+         "config.envs.FetchPush-v4.level_methods"),
         (lambda c: c["phases"].update(total_steps=10), "config.phases.total_steps"),
         (lambda c: c.update(device="gpu"), "config.device"),
     ],
@@ -121,3 +129,18 @@ def test_the_cli_refuses_a_quirk_with_exit_2(tmp_path):
     result = subprocess.run([sys.executable, "-m", "wsrl", "check-config", "--config",
                              str(REPO / "config" / "smoke.yaml"), str(path)], capture_output=True, text=True, cwd=REPO)
     assert result.returncode == 2 and "32.0 is a float: write 32" in result.stderr
+
+
+def test_a_level_runs_only_the_methods_its_level_methods_name():
+    """config.envs.<env>.level_methods: the smoke study's level 30 runs Fig 1's variants and CCL-PQD, level 5
+    every method of the env; the CLI refuses a method its level does not run."""
+    smoke = study_config.load([SMOKE_CONFIG])
+    runs = grid.warmstart_runs(smoke)
+    by_level = {level: {k.method for k in runs if k.env == "HalfCheetah-v5" and k.level == level}
+                for level in ("5", "30")}
+    assert by_level["30"] == set(smoke["envs"]["HalfCheetah-v5"]["level_methods"][30])
+    assert by_level["5"] == {m for m in grid.env_methods(smoke, "HalfCheetah-v5") if not methods.get(m).from_scratch}
+    result = subprocess.run([sys.executable, "-m", "wsrl", "warmstart", "--config", str(SMOKE_CONFIG), "--env",
+                             "HalfCheetah-v5", "--level", "30", "--source", "bc", "--method", "ibrl", "--alpha", "10",
+                             "--seed", "0"], capture_output=True, text=True, cwd=REPO)
+    assert result.returncode == 2 and "--method ibrl: HalfCheetah-v5 at level 30 is configured with" in result.stderr

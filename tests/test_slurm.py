@@ -1,6 +1,6 @@
 """The study on a real SLURM cluster (profiles/slurm): a slice of the smoke study built through the
-executor plugin gives the same curves as the local build of the smoke study, and a job cancelled while it
-runs is retried, resumes from its saved state and finishes bit-identical.
+executor plugin, from the smoke study's expert and BC actor, gives the same curves as the local build,
+and a job cancelled while it runs is retried, resumes from its saved state and finishes bit-identical.
 
 Needs the local cluster of profiles/slurm/local-cluster.sh (`.ci/run` starts it) and the plugin
 (`pip install '.[slurm]'`). Without them the tests skip, unless WSRL_REQUIRE_SLURM=1 (CI).
@@ -90,10 +90,18 @@ def local_build(smoke_study) -> Path:
     return smoke_study
 
 
+# The slice's expert, demonstrations and BC actor are the smoke study's (copied: no stage is built twice in
+# one session); the cluster builds its pretrainings, warm-start runs and summary.
+UPSTREAM = ("experts", "demos", "minari", "bc")
+
+
 @pytest.fixture(scope="module")
-def slurm_build(cluster, slice_config, tmp_path_factory) -> tuple[Path, str, float, str]:
+def slurm_build(cluster, slice_config, smoke_study, tmp_path_factory) -> tuple[Path, str, float, str]:
     """The slice through profiles/slurm; one warm-start job is cancelled (scancel) while it runs."""
     workdir = tmp_path_factory.mktemp("slurm")
+    for name in UPSTREAM:  # copy2 keeps the files' times: Snakemake takes them as up to date
+        if (smoke_study / "data" / name).exists():
+            shutil.copytree(smoke_study / "data" / name, workdir / "data" / name)
     env = {**os.environ, "WSRL_SLURM_PARTITION": "main", "WSRL_SLURM_ACCOUNT": "root"}
     command = [sys.executable, "-m", "snakemake", RESULTS, "-s", str(REPO / "Snakefile"), "-d", str(workdir),
                "--profile", str(REPO / "profiles" / "slurm"), "--slurm-init-seconds-before-status-checks", "3",
@@ -128,6 +136,8 @@ def test_a_slurm_build_gives_the_local_builds_curves(slurm_build, local_build):
     workdir, _, seconds, output = slurm_build
     # the profile submits the warm-start runs (4 here) and pretrainings as job arrays: one sbatch per array
     assert "Submitted array job" in output
+    rebuilt = [rule for rule in ("train_expert", "rollout", "bc") if f"rule {rule}:" in output]
+    assert not rebuilt, f"the smoke study's {rebuilt} were built again"
     submissions = output.count("Submitted array job") + output.count("has been submitted with SLURM jobid")
     mine, local = _curves(workdir), _curves(local_build)
     assert len(mine) == 4 and set(mine) <= set(local)

@@ -426,8 +426,14 @@ def test_findings_cover_every_claim_that_applies(smoke_study, smoke_config):
     front = lines[(lines["claim"] == "d") & in_panel_with_critic]
     assert len(front) and front["notes"].str.contains(
         "left off the front: .*ws_td3_q .starts from the expert's critic.").all()
-    assert front["notes"].str.contains(r"ws_sac \(base sac\)").all()  # other bases: claim h's, not the front's
-    assert front["notes"].str.contains(r"ibrl α=10 \(after the paper: claim i\)").all()  # claim i's front has it
+    ran_in = {}
+    for k in grid.warmstart_runs(smoke_config):
+        ran_in.setdefault((k.env, k.level, k.source), set()).add(k.method)
+    front_panels = [ran_in[p] for p in zip(front["env"], front["expert_level"], front["source"])]
+    for method, why in (("ws_sac", r"ws_sac \(base sac\)"),  # other bases: claim h's, not the front's
+                        ("ibrl", r"ibrl α=10 \(after the paper: claim i\)")):  # claim i's front has it
+        where = np.array([method in ran for ran in front_panels])
+        assert where.any() and front.loc[where, "notes"].str.contains(why).all()
     # across envs: a over every panel with ws_td3, the lines name their panels
     a = across[(across["claim"] == "a") & (across["scope"] == "line")]
     assert len(a) == 1 and a["notes"].iloc[0].startswith(f"{len(panels)} panels: ")

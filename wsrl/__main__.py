@@ -86,7 +86,10 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
              "warmstart": grid.method_seeds(config, method) if method in config["methods"] else []}
     env_levels = list(dict.fromkeys(level for source in grid.env_sources(config, env)
                                     for level in grid.source_levels(config, env, source)))
-    env_methods = grid.baseline_methods(config, env) if stage == "scratch-baseline" else grid.env_methods(config, env)
+    level = getattr(args, "level", None)
+    env_methods = (grid.baseline_methods(config, env) if stage == "scratch-baseline" else
+                   grid.level_methods(config, env, level) if level in grid.levels(config, env) else
+                   grid.env_methods(config, env))
     checks = (("level", env_levels or grid.levels(config, env)), ("source", grid.env_sources(config, env)),
               ("method", env_methods),
               ("alpha", grid.alpha_tags(config, method) if method in config["methods"] else []),
@@ -95,7 +98,9 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
     for name, allowed in checks:
         value = getattr(args, name, None)
         if value is not None and value not in allowed:
-            what = f"{method} is" if name == "alpha" else f"{env} is"
+            what = (f"{method} is" if name == "alpha" else
+                    f"{env} at level {level} is" if name == "method" and level in grid.levels(config, env) else
+                    f"{env} is")
             raise ConfigError(f"--{name} {value}: {what} configured with {', '.join(map(str, allowed)) or 'none'}")
 
 

@@ -254,6 +254,9 @@ def _check_semantics(config: dict) -> None:
             elif external is not None and external["env"] != env:
                 problems.append(f"{where}.sources[{i}]: config.behaviour.{source} is for env {external['env']!r}, "
                                 f"not {env}")
+        if "level_methods" in env_cfg and env_cfg["expert"]["kind"] != "td3":
+            problems.append(f"{where}.level_methods: this env's expert is {env_cfg['expert']['kind']}, with no "
+                            f"expert levels to choose methods for; drop it and list {where}.methods")
         if env_cfg["expert"]["kind"] == "scripted":
             for name in env_methods(config, env):
                 if name not in config["methods"]:
@@ -292,6 +295,17 @@ def _check_semantics(config: dict) -> None:
             levels = env_cfg["expert"]["levels"]
             if sorted(levels) != list(levels):
                 problems.append(f"{where}.expert.levels must be in increasing order (got {levels})")
+            for level, chosen in env_cfg.get("level_methods", {}).items():
+                if isinstance(level, bool) or not isinstance(level, (int, float)) or level not in levels:
+                    problems.append(f"{where}.level_methods: {level!r} is not one of {where}.expert.levels "
+                                    f"({levels}; a number, unquoted)")
+                    continue
+                for name in chosen:
+                    if name not in env_methods(config, env):
+                        problems.append(f"{where}.level_methods.{level}: {name!r} is not among this env's methods")
+                if env in config["diagnostics"]["envs"] and REFERENCE_METHOD not in chosen:
+                    problems.append(f"{where}.level_methods.{level}: the diagnostics analyse this env at every "
+                                    f"level, from {REFERENCE_METHOD}'s pretraining: list {REFERENCE_METHOD}")
     # A behaviour entry is a definition, like a method's settings: one that no env lists among its
     # sources (a study sliced to fewer envs) is checked for form here and otherwise unused.
     for name, external in config["behaviour"].items():

@@ -325,6 +325,18 @@ properties:
           type: array
           items: {$ref: "#/definitions/method_name"}
           uniqueItems: true
+        level_methods:
+          description: >
+            optional, an env with a TD3 expert: expert level -> the subset of the env's methods run from
+            that level's expert (a level not named runs every method of the env), e.g. a second level that
+            runs only Fig 1's variants and CCL-PQD
+          type: object
+          minProperties: 1
+          additionalProperties:
+            type: array
+            items: {$ref: "#/definitions/method_name"}
+            minItems: 1
+            uniqueItems: true
         sources:
           description: optional; this env's sources, from `sources` and the names of `behaviour` for this env
           type: array

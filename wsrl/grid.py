@@ -106,6 +106,13 @@ def env_methods(config: dict, env: str) -> list[str]:
     return list(config["envs"][env].get("methods", config["methods"]))
 
 
+def level_methods(config: dict, env: str, level: str) -> list[str]:
+    """The methods run from one expert level's expert (tag, as levels() gives it): the env's methods, or the
+    subset its config.envs.<env>.level_methods names for that level."""
+    chosen = {format_number(k): v for k, v in config["envs"][env].get("level_methods", {}).items()}
+    return [m for m in env_methods(config, env) if level not in chosen or m in chosen[level]]
+
+
 def env_sources(config: dict, env: str) -> list[str]:
     return list(config["envs"][env].get("sources", config["sources"]))
 
@@ -320,6 +327,8 @@ def warmstart_runs(config: dict) -> list[RunKey]:
                 continue
             for level, source in pairs:
                 if source in external and methods.get(method).needs_expert_critic:
+                    continue
+                if source in internal and method not in level_methods(config, env, level):
                     continue
                 for alpha in alpha_tags(config, method):
                     for seed in method_seeds(config, method):

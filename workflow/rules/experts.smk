@@ -11,6 +11,7 @@ rule train_expert:
     params:
         settings=lambda w: settings.train_expert(STUDY, w.env, w.level),
     threads: TRAIN_THREADS
+    priority: 10  # an expert gates every run of its level, and is the longest job before them: first
     log:
         log_file("train_expert/{env}/{level}"),
     benchmark:
