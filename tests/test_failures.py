@@ -188,7 +188,7 @@ def test_adding_a_method_to_an_env_plans_exactly_its_runs(smoke_study, smoke):
 @pytest.mark.study
 def test_adding_an_expert_level_plans_only_that_levels_jobs(smoke_study, smoke):
     """Levels [5, 30] -> [5, 30, 31]: the new level's expert, demonstrations, BC, pretrainings, runs and
-    diagnostics, and the results; nothing of levels 5 and 30 (it planned 112 jobs, 90 of them theirs)."""
+    diagnostics, and the results; nothing of levels 5 and 30."""
     config = copy.deepcopy(smoke)
     config["envs"]["HalfCheetah-v5"]["expert"]["levels"] = [5, 30, 31]
     planned = _planned(smoke_study, config)
@@ -639,6 +639,7 @@ def _candidates_config(smoke: dict, seeds: list[int], level: float, max_steps: i
     expert = config["envs"]["HalfCheetah-v5"]["expert"]
     expert.pop("seed", None)
     expert.update(seeds=seeds, levels=[level], max_steps=max_steps)
+    config["envs"]["HalfCheetah-v5"].pop("level_methods", None)  # (the smoke study's level-30 subset)
     if plateau is not None:
         expert["plateau_evaluations"] = plateau
     config["diagnostics"]["envs"] = []

@@ -192,6 +192,7 @@ def _expert_config(config: dict, level: float = 5, max_steps: int | None = None)
     config["resume"]["every_steps"] = 500
     config["envs"] = {"HalfCheetah-v5": {**config["envs"]["HalfCheetah-v5"], "methods": ["ws_td3"]}}
     config["envs"]["HalfCheetah-v5"]["expert"]["levels"] = [level]
+    config["envs"]["HalfCheetah-v5"].pop("level_methods", None)  # (the smoke study's level-30 subset)
     if max_steps is not None:
         config["envs"]["HalfCheetah-v5"]["expert"]["max_steps"] = max_steps
     config["diagnostics"]["envs"] = []

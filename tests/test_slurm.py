@@ -57,6 +57,7 @@ def slice_config(tmp_path_factory) -> Path:
     config = yaml.safe_load(SMOKE_CONFIG.read_text())
     config["envs"] = {"HalfCheetah-v5": {**config["envs"]["HalfCheetah-v5"], "methods": ["ws_td3", "ccl_pqd"]}}
     config["envs"]["HalfCheetah-v5"]["expert"]["levels"] = [5]
+    config["envs"]["HalfCheetah-v5"].pop("level_methods", None)  # (the smoke study's level-30 subset)
     config["diagnostics"]["envs"] = []
     config["resume"]["every_steps"] = 200
     path = tmp_path_factory.mktemp("slice") / "slice.yaml"

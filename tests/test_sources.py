@@ -239,6 +239,7 @@ def test_a_study_with_a_dataset_and_an_actor_source_builds_to_findings(smoke_stu
     config["envs"] = {ENV: {**config["envs"][ENV], "methods": ["ws_td3", "ccl_pqd"],
                             "sources": ["bc", "demos5", "expert5"]}}
     config["envs"][ENV]["expert"]["levels"] = [5]
+    config["envs"][ENV].pop("level_methods", None)  # (the smoke study's level-30 subset)
     config["behaviour"] = {
         "demos5": {"kind": "dataset", "env": ENV, "dataset": "wsrl/HalfCheetah-v5/expert-5-v0"},
         "expert5": {"kind": "actor", "env": ENV, "file": grid.snapshot_path(ENV, "5")}}
