@@ -324,11 +324,16 @@ def test_raising_an_experts_budget_continues_its_state(expert_reference, tmp_pat
     shipped, reference = expert_reference
     args = EXPERT_ARGS
     # The budgets come from where the reference reached the level on this machine: one evaluation short of it
-    # (no evaluation before it is at the level), then exactly it.
-    reached = load_torch(reference / grid.snapshot_path("HalfCheetah-v5", "5"))["step"]
+    # (no evaluation before it is at the level), then exactly it. The candidates are those up to the seed that
+    # made it: the ones before it missed the level within the shipped budget, so within any smaller one, while a
+    # later seed might reach it sooner than the budget (ATEN's portable kernels train such a course).
+    made = load_torch(reference / grid.snapshot_path("HalfCheetah-v5", "5"))
+    reached, seeds = made["step"], shipped["envs"]["HalfCheetah-v5"]["expert"]["seeds"]
     budget = reached - shipped["evaluation"]["every_steps"]
     assert budget > shipped["resume"]["every_steps"], reached  # a state is saved before the short budget ends
     short, long = _expert_config(shipped, max_steps=budget), _expert_config(shipped, max_steps=reached)
+    for config in (short, long):
+        config["envs"]["HalfCheetah-v5"]["expert"]["seeds"] = seeds[:seeds.index(made["seed"]) + 1]
     workdir = tmp_path / "run"
     workdir.mkdir()
     code, _, err = _finish(_stage(workdir, short, *args))

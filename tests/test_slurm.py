@@ -1,6 +1,7 @@
 """The study on a real SLURM cluster (profiles/slurm): a slice of the smoke study built through the
-executor plugin, from the smoke study's expert and BC actor, gives the same curves as the local build,
-and a job cancelled while it runs is retried, resumes from its saved state and finishes bit-identical.
+executor plugin, from the smoke study's expert, BC actor and pretrainings, gives the same curves as the
+local build, and a job cancelled while it runs is retried, resumes from its saved state and finishes
+bit-identical.
 
 Needs the local cluster of profiles/slurm/local-cluster.sh (`.ci/run` starts it) and the plugin
 (`pip install '.[slurm]'`). Without them the tests skip, unless WSRL_REQUIRE_SLURM=1 (CI).
@@ -91,9 +92,9 @@ def local_build(smoke_study) -> Path:
     return smoke_study
 
 
-# The slice's expert, demonstrations and BC actor are the smoke study's (copied: no stage is built twice in
-# one session); the cluster builds its pretrainings, warm-start runs and summary.
-UPSTREAM = ("experts", "demos", "minari", "bc")
+# The slice's expert, demonstrations, BC actor and pretrainings are the smoke study's (copied: no stage is built
+# twice in one session); the cluster builds its warm-start runs, as a job array, and the summary.
+UPSTREAM = ("experts", "demos", "minari", "bc", "pretrain")
 
 
 @pytest.fixture(scope="module")
@@ -135,9 +136,9 @@ def _curves(workdir: Path) -> dict[str, pd.DataFrame]:
 
 def test_a_slurm_build_gives_the_local_builds_curves(slurm_build, local_build):
     workdir, _, seconds, output = slurm_build
-    # the profile submits the warm-start runs (4 here) and pretrainings as job arrays: one sbatch per array
+    # the profile submits the warm-start runs (4 here) as a job array: one sbatch per array
     assert "Submitted array job" in output
-    rebuilt = [rule for rule in ("train_expert", "rollout", "bc") if f"rule {rule}:" in output]
+    rebuilt = [rule for rule in ("train_expert", "rollout", "bc", "pretrain") if f"rule {rule}:" in output]
     assert not rebuilt, f"the smoke study's {rebuilt} were built again"
     submissions = output.count("Submitted array job") + output.count("has been submitted with SLURM jobid")
     mine, local = _curves(workdir), _curves(local_build)
