@@ -144,3 +144,23 @@ def test_a_level_runs_only_the_methods_its_level_methods_name():
                              "HalfCheetah-v5", "--level", "30", "--source", "bc", "--method", "ibrl", "--alpha", "10",
                              "--seed", "0"], capture_output=True, text=True, cwd=REPO)
     assert result.returncode == 2 and "--method ibrl: HalfCheetah-v5 at level 30 is configured with" in result.stderr
+
+
+def test_the_command_line_describes_every_argument_and_its_exit_codes():
+    """`--help` of a stage names every argument with what it takes (methods listed, `--alpha none` explained),
+    `--version` prints the package's, and a usage error exits 2 (README "When things go wrong")."""
+    from wsrl import __version__, methods
+
+    run = [sys.executable, "-m", "wsrl"]
+    version = subprocess.run([*run, "--version"], capture_output=True, text=True)
+    assert version.returncode == 0 and version.stdout.strip() == f"wsrl {__version__}"
+    top = subprocess.run([*run, "--help"], capture_output=True, text=True).stdout
+    assert "exit status: 0 done; 1 the stage failed" in " ".join(top.split())
+    text = " ".join(subprocess.run([*run, "warmstart", "--help"], capture_output=True, text=True).stdout.split())
+    for argument in ("--env", "--level", "--source", "--method", "--alpha", "--seed", "--config"):
+        assert argument in text
+    assert "'none' for a method without one" in text and "the policy phase of one warm-start run" in text
+    assert all(name in text for name in methods.registry())
+    bad = subprocess.run([*run, "compare-reference", "--reference", "r", "--mode", "bogus"], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "invalid choice: 'bogus'" in bad.stderr

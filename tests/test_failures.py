@@ -106,7 +106,7 @@ def test_a_diverged_run_fails_its_job_when_config_says_so(smoke_study, smoke, tm
     key = next(k for k in grid.warmstart_runs(config) if k.method == "lr_reduction")
     result = _wsrl(tmp_path, config, "warmstart", "--env", key.env, "--level", key.level, "--source", key.source,
                    "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
-    assert result.returncode == 2, result.stderr
+    assert result.returncode == 1, result.stderr
     assert f"lr_reduction α=1e+30 {key.env} {key.level} {key.source} s{key.seed}: diverged at step" in result.stderr
     assert re.search(r"diverged at step 12\d\d: (critic_loss|actor_grad_norm|actor parameter .*) is not finite",
                      result.stderr), result.stderr
@@ -120,7 +120,7 @@ def test_an_expert_that_diverges_says_so(smoke, tmp_path):
     config["envs"]["HalfCheetah-v5"]["expert"]["seeds"] = [0]  # one candidate: its divergence is the failure
     config["diagnostics"]["envs"] = []
     result = _wsrl(tmp_path, config, "train-expert", "--env", "HalfCheetah-v5", "--level", "5")
-    assert result.returncode == 2
+    assert result.returncode == 1
     assert "diverged at step" in result.stderr and "before reaching level(s)" in result.stderr
     assert "not reached within" not in result.stderr
 
@@ -342,7 +342,7 @@ def test_a_bc_actor_rebuilt_by_hand_with_other_settings_is_refused_naming_the_se
     result = _wsrl(tmp_path, smoke_config, "pretrain", "--env", key.env, "--level", key.level, "--source", key.source,
                    "--pretrain", key.pretrain, "--seed", str(key.seed))
     actor = grid.BC_ACTOR.format(env=key.env, level=key.level)
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
     assert (f"BC actor {actor} was made with other settings than this config's (steps: 50 -> "
             f"{smoke_config['bc']['steps']}") in result.stderr, result.stderr
     assert f"snakemake --forcerun bc {actor}" in result.stderr
@@ -371,7 +371,7 @@ def test_every_input_made_with_other_settings_is_refused_by_the_stage_that_reads
     content["settings"]["torch_threads"] = 7  # a setting every stage records
     record.write_text(yaml.safe_dump(content))
     result = _wsrl(tmp_path, smoke_config, *downstream)
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
     assert f"{kind} " in result.stderr and "was made with other settings than this config's (torch_threads: 7 -> 1" \
         in result.stderr and str(grid.recorded_config(directory)) in result.stderr, result.stderr
 
@@ -494,7 +494,7 @@ def test_no_study_file_runs_code_when_it_is_read(smoke_study, smoke_config, tmp_
         marker = tmp_path / f"marker-{with_sidecar}"
         _malicious(target, marker, with_sidecar)
         result = _wsrl(tmp_path, config, *args)
-        assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+        assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
         assert str(target.relative_to(tmp_path)) in result.stderr and "refused without running them" in result.stderr
         assert not marker.exists(), "the file's code ran"
 
@@ -510,7 +510,7 @@ def test_a_flipped_byte_in_a_pretraining_checkpoint_fails_the_run_naming_the_fil
     path.write_bytes(bytes(data))
     result = _wsrl(tmp_path, smoke_config, "warmstart", "--env", key.env, "--level", key.level, "--source",
                    key.source, "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
-    assert result.returncode == 2
+    assert result.returncode == 1
     assert f"pretraining checkpoint {key.pretrain_checkpoint}" in result.stderr and "Traceback" not in result.stderr
 
 
@@ -547,7 +547,7 @@ def test_a_checkpoint_missing_an_inner_key_names_the_file(smoke_study, smoke_con
     save_torch(checkpoint, tmp_path / key.pretrain_checkpoint)
     result = _wsrl(tmp_path, smoke_config, "warmstart", "--env", key.env, "--level", key.level, "--source",
                    key.source, "--method", key.method, "--alpha", key.alpha, "--seed", str(key.seed))
-    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.returncode == 1 and "Traceback" not in result.stderr
     assert key.pretrain_checkpoint in result.stderr and "'buffer'" in result.stderr
 
 
@@ -577,7 +577,7 @@ def test_an_output_that_cannot_be_written_is_named_with_the_reason(smoke_study, 
     _mount_tmpfs(tmp_path / "results", options)
     mounts.append(tmp_path / "results")
     result = _wsrl(tmp_path, smoke_config, "aggregate")
-    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.returncode == 1 and "Traceback" not in result.stderr
     assert message in result.stderr
     assert not list((tmp_path / "results").iterdir()), "no temp file is left behind"
 
@@ -661,7 +661,7 @@ def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
     budget = 2 * smoke["evaluation"]["every_steps"]
     assert budget <= smoke["td3"]["random_steps"]  # no update within the budget: the construction's premise
     probe = _candidates_config(smoke, seeds=[0, 1], level=100_000, max_steps=budget)
-    assert _wsrl(tmp_path, probe, "train-expert", "--env", "HalfCheetah-v5", "--level", "100000").returncode == 2
+    assert _wsrl(tmp_path, probe, "train-expert", "--env", "HalfCheetah-v5", "--level", "100000").returncode == 1
     untrained = {}
     for seed in (0, 1):
         rows = _candidate_rows(tmp_path, "100000", seed)
@@ -748,7 +748,7 @@ def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke
     config["envs"]["HalfCheetah-v5"]["expert"]["plateau_min_gain"] = 0.05
     args = ("train-expert", "--env", "HalfCheetah-v5", "--level", "100000")
     first = _wsrl(tmp_path, config, *args)
-    assert first.returncode == 2, first.stderr
+    assert first.returncode == 1, first.stderr
     rows = _candidate_rows(tmp_path, "100000", 1)
     untrained = max(row["return_mean"] for row in rows if row["step"] <= smoke["td3"]["random_steps"])
     beaten = next(row["step"] for row in rows if row["step"] > smoke["td3"]["random_steps"]
@@ -762,7 +762,7 @@ def test_a_plateaued_seed_is_stopped_early_naming_its_best_return_and_step(smoke
                rf"return {best_return} at step {best['step']}\); raise max_steps, raise plateau_evaluations")
     assert re.search(message, first.stderr), first.stderr
     again = _wsrl(tmp_path, config, *args)
-    assert again.returncode == 2 and re.search(message, again.stderr), again.stderr
+    assert again.returncode == 1 and re.search(message, again.stderr), again.stderr
     assert f"resuming from step {stop}" in again.stdout
 
 
@@ -772,5 +772,5 @@ def test_collecting_diagnostics_of_an_empty_diagnostics_list_names_the_setting(s
     config = copy.deepcopy(smoke)
     config["diagnostics"]["envs"] = []
     result = _wsrl(tmp_path, config, "diagnostics-tables")
-    assert result.returncode == 2 and "Traceback" not in result.stderr, result.stderr
+    assert result.returncode == 1 and "Traceback" not in result.stderr, result.stderr
     assert "no run to diagnose: config.diagnostics.envs (or .seeds) is empty" in result.stderr

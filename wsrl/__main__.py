@@ -47,6 +47,11 @@ STAGES = {
     "diagnostic-figures": ("Figs 4, 5, 6, 9 for one env, level and source", ("env", "level", "source"),
                            "wsrl.stages.diagnostic_figures:figures"),
     "diagnostic-fig7": ("Fig 7 for one env and source", ("env", "source"), "wsrl.stages.diagnostic_figures:figure7"),
+    "export-reference": ("the built study's results and what made them -> reference/<name>/ (--out: another dir)",
+                         ("name", "out?"), "wsrl.reference:export_stage"),
+    "compare-reference": ("this study beside a reference: identical, or agreeing within its seeds' spread "
+                          "-> results/reference/<name>.{md,parquet}; exit 1 when it differs",
+                          ("reference", "mode?", "significance?"), "wsrl.reference:run"),
 }
 
 
@@ -104,30 +109,76 @@ def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:
             raise ConfigError(f"--{name} {value}: {what} configured with {', '.join(map(str, allowed)) or 'none'}")
 
 
-def _parser() -> argparse.ArgumentParser:
+# What each stage argument is (every value is checked against the config before the stage starts).
+ARGUMENTS = {
+    "env": "a gymnasium env id of config.envs, e.g. HalfCheetah-v5",
+    "level": "the expert level: the return its expert reached (e.g. 4000), 'scripted' (a scripted Fetch expert) or "
+             "'external' (runs from a dataset source without an expert)",
+    "source": "where the behavioural policy comes from: 'bc' (cloned from the expert's demonstrations) or a "
+              "config.behaviour entry",
+    "method": "a method of config.methods{choices}",
+    "alpha": "the method's α as the config writes it (e.g. 0.01, 1e-4); 'none' for a method without one "
+             "(ws_td3, ws_td3_q, ppo_ws, ...)",
+    "seed": "a seed of the config's grid for this stage (an integer)",
+    "pretrain": "the pretraining a run forks from, as its directory is named: what it carries (actor, "
+                "actor+critic, actor+critic+buffer, actor@<base>) or a method's own (<method>-<α>)",
+    "name": "the reference's directory name: reference/<name>/",
+    "out": "the directory to write reference/<name>/ under instead of reference/",
+    "reference": "a reference directory (what export-reference writes), e.g. reference/smoke",
+    "mode": "auto (identical where config and platform are the reference's, else agreement), identical or "
+            "agreement",
+    "significance": "the family-wise level of agreement mode's tests (default 0.05)",
+}
+CHOICES = {"mode": ("auto", "identical", "agreement")}
+
+
+def _method_choices() -> str:
+    from wsrl import methods
+
+    return ": " + ", ".join(sorted(methods.registry()))
+
+
+def _parser(list_methods: bool = False) -> argparse.ArgumentParser:
+    """The command line; `list_methods` names every registered method in --help (it imports them, and torch)."""
+    from wsrl import __version__
+
     parser = argparse.ArgumentParser(prog="wsrl", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = parser.add_subparsers(dest="stage", required=True)
+                                     formatter_class=argparse.RawDescriptionHelpFormatter,
+                                     epilog="exit status: 0 done; 1 the stage failed (its message says why), or "
+                                            "compare-reference found differences; 2 a usage or config error; "
+                                            f"{PREEMPTED_EXIT} stopped by SIGTERM with its state saved (a retry "
+                                            "continues it); 130 interrupted")
+    parser.add_argument("--version", action="version", version=f"wsrl {__version__}")
+    sub = parser.add_subparsers(dest="stage", required=True, metavar="STAGE")
+    choices = _method_choices() if list_methods else " (`--help` lists them)"
     for name, (help_, arguments, _) in STAGES.items():
-        p = sub.add_parser(name, help=help_)
+        p = sub.add_parser(name, help=help_, description=help_)
         p.add_argument("--config", nargs="+", default=[DEFAULT_CONFIG], metavar="FILE",
-                       help=f"config file(s), merged in order (default {DEFAULT_CONFIG})")
+                       help="config file(s), merged in order (default: $WSRL_CONFIG if set, else config/config.yaml)")
         for arg in arguments:
             arg_name = arg.rstrip("?")
-            p.add_argument(f"--{arg_name}", required=not arg.endswith("?"), type=int if arg_name == "seed" else str)
+            p.add_argument(f"--{arg_name}", required=not arg.endswith("?"), type=int if arg_name == "seed" else str,
+                           choices=CHOICES.get(arg_name), metavar=arg_name.upper(),
+                           help=ARGUMENTS[arg_name].format(choices=choices)
+                           + ("" if arg.endswith("?") else " (required)"))
     return parser
 
 
 # Stages whose runs save their state (wsrl.resume): SIGTERM makes them save and stop.
 RESUMABLE = ("train-expert", "td3-baseline", "scratch-baseline", "pretrain", "warmstart")
+FAILED_EXIT = 1  # the stage could not do its job (its message says why)
+USAGE_EXIT = 2  # a wrong argument or config (argparse's own usage errors exit 2 too)
 PREEMPTED_EXIT = 3  # the job stopped on SIGTERM with its state saved: a retry continues it
+INTERRUPTED_EXIT = 130  # Ctrl-C, as a shell reports SIGINT
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    args = _parser(list_methods="-h" in argv or "--help" in argv).parse_args(argv)  # usage errors exit 2
     from wsrl import config as config_module
     from wsrl import resume
     from wsrl.io import CheckpointError, OutputError
+    from wsrl.reference import ReferenceDiffers
     from wsrl.stages.common import StageError
 
     if args.stage in RESUMABLE:
@@ -139,13 +190,26 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = config_module.load([Path(p) for p in args.config])
         check_arguments(config, args.stage, args)
-        getattr(importlib.import_module(module), function)(config, *values)
-    except (config_module.ConfigError, CheckpointError, OutputError, StageError) as exc:
+    except config_module.ConfigError as exc:
         print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
-        return 2
+        return USAGE_EXIT
+    try:
+        getattr(importlib.import_module(module), function)(config, *values)
+    except config_module.ConfigError as exc:  # an argument the stage checks itself
+        print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
+        return USAGE_EXIT
+    except (CheckpointError, OutputError, StageError) as exc:
+        print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
+        return FAILED_EXIT
+    except ReferenceDiffers as exc:
+        print(f"wsrl {args.stage}: {exc}", file=sys.stderr)
+        return FAILED_EXIT
     except resume.Preempted as exc:
         print(f"wsrl {args.stage}: {exc}", file=sys.stderr)
         return PREEMPTED_EXIT
+    except KeyboardInterrupt:
+        print(f"wsrl {args.stage}: interrupted", file=sys.stderr)
+        return INTERRUPTED_EXIT
     return 0
 
 

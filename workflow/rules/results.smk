@@ -96,3 +96,25 @@ rule plot:
         **job_resources("plot"),
     shell:
         "python -m wsrl plot > {log} 2>&1"
+
+
+rule compare_reference:
+    """This study beside the shipped reference/<name>/ (README "Reference results"):
+    `snakemake -j2 results/reference/<name>.md`. Identical where the config and platform are the reference's,
+    else agreeing within the seeds' spread; the job fails when the study differs, its log holding the report."""
+    input:
+        grid.CURVES,
+        grid.RUN_METRICS,
+        grid.FINDINGS,
+        provenance=str(Path(workflow.basedir) / "reference" / "{name}" / "provenance.yaml"),
+    output:
+        md="results/reference/{name}.md",
+        table="results/reference/{name}.parquet",
+    params:
+        reference=lambda w: str(Path(workflow.basedir) / "reference" / w.name),
+    log:
+        log_file("compare_reference/{name}"),
+    resources:
+        **job_resources("compare_reference"),
+    shell:
+        "python -m wsrl compare-reference --reference {params.reference} > {log} 2>&1"

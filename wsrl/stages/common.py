@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import ctypes
+import functools
 import json
 import platform
+import subprocess
 import warnings
 from pathlib import Path
 
@@ -87,6 +89,20 @@ def handle_divergence(config: dict, diverged: Diverged) -> int:
     return diverged.step
 
 
+@functools.cache
+def package_commit() -> str:
+    """The wsrl checkout's commit (+dirty with uncommitted changes to tracked files), or why there is none."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown (the package is not a git checkout)"
+    return head + ("+dirty" if dirty else "")
+
+
 def record_config(directory: str | Path, stage: str, arguments: dict, config: dict, name: str = "config.yaml",
                   settings: dict | None = None, inputs: dict[str, str] | None = None) -> None:
     """Write the exact resolved config a stage ran with next to its outputs (as `name`), with the job's
@@ -96,6 +112,7 @@ def record_config(directory: str | Path, stage: str, arguments: dict, config: di
             "stage": stage,
             "arguments": arguments,
             "versions": {"python": platform.python_version(), "torch": str(torch.__version__)},
+            "commit": package_commit(),
             "settings": settings,
             "inputs": inputs or {},
             "config": config,
