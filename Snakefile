@@ -10,6 +10,7 @@ from snakemake.exceptions import WorkflowError
 
 from wsrl import config as study_config
 from wsrl import grid
+from wsrl.methods import MethodError
 
 if not workflow.overwrite_configfiles:
     configfile: Path(workflow.basedir) / "config" / "config.yaml"
@@ -20,7 +21,7 @@ try:
     for path in workflow.overwrite_configfiles or [Path(workflow.basedir) / "config" / "config.yaml"]:
         study_config.read_yaml(Path(path))
     STUDY = study_config.validate(dict(config))
-except study_config.ConfigError as error:
+except (study_config.ConfigError, MethodError) as error:
     raise WorkflowError(str(error))
 
 report: "workflow/report/workflow.rst"

@@ -212,11 +212,12 @@ def _names(f) -> list[tuple[str, str]]:
 
 
 def verdict_shares(n: int, studies: int, scenario: str, intervals: Intervals, model: str = "normal",
-                   seed: int = 0) -> dict[str, tuple[float, float]]:
+                   seed: int = 0, only: tuple[str, ...] | None = None) -> dict[str, tuple[float, float]]:
     """(share supported, share contradicted) over `studies` simulated studies of n seeds of each claim line
     ("<claim>: <group>: <quantity>"), each claim-level verdict ("<claim> verdict: <group>"), claim c's and f's
     lines read together, and claim i's family ("i (any line)": some line of its paired lines says it); with
-    scenario h-gate, also the ratio lines among the studies where claim a held ("... | a holds")."""
+    scenario h-gate, also the ratio lines among the studies where claim a held ("... | a holds"). `only`: decide
+    these claims alone (the studies drawn are the same: the rng's draws do not depend on it)."""
     rng = np.random.default_rng([seed, n, SCENARIOS.index(scenario), simulated.MODELS.index(model)])
     study_intervals = Intervals(intervals.confidence, intervals.method, ACROSS_RESAMPLES, seed)
     supported, contradicted, seen = Counter(), Counter(), Counter()
@@ -243,6 +244,10 @@ def verdict_shares(n: int, studies: int, scenario: str, intervals: Intervals, mo
                           any(f.verdict == CONTRADICTED for f in lines))
             continue
         for label, claims, groups, percentiles in panels(rng, n, scenario, model):
+            if only is not None:
+                claims = tuple(c for c in claims if c in only)
+                if not claims:
+                    continue
             found = panel_findings(groups, percentiles, THRESHOLDS, intervals, 2, f"{study}|{label}|{claims}", claims)
             for f in found:
                 for name, verdict in _names(f):
@@ -277,6 +282,7 @@ def main() -> None:
     parser.add_argument("--model", choices=simulated.MODELS, nargs="+", default=["normal"])
     parser.add_argument("--scenario", choices=SCENARIOS, nargs="+", default=list(SCENARIOS))
     parser.add_argument("--method", default="student_t")
+    parser.add_argument("--claims", nargs="+", help="decide only these claims (the same simulated studies)")
     parser.add_argument("--csv", type=Path, help="also write every share printed to this CSV (README's tables)")
     args = parser.parse_args()
     intervals = Intervals(0.95, args.method, 2000, 0)
@@ -285,7 +291,8 @@ def main() -> None:
         for model in args.model:
             print(f"\nscenario {scenario}, noise model {model}: share of {args.studies} studies saying 'supported' / "
                   f"'contradicted' ({args.method}, level {intervals.test_level:.3g})", flush=True)
-            shares = {n: verdict_shares(n, args.studies, scenario, intervals, model) for n in args.seeds}
+            only = tuple(args.claims) if args.claims else None
+            shares = {n: verdict_shares(n, args.studies, scenario, intervals, model, only=only) for n in args.seeds}
             names = sorted(set().union(*shares.values()))
             print(f"{'claim line':90s} " + " ".join(f"{n:>8d} seeds" for n in args.seeds))
             for name in names:

@@ -76,6 +76,18 @@ def test_claim_b_has_a_less_severe_and_a_most_of_the_drop_line():
     assert verdict(noisy, "b2") == INCONCLUSIVE
 
 
+def test_a_variant_that_never_dips_removes_the_drop_with_a_spread_over_seeds():
+    """The fraction removed is read from the lowest policy-phase evaluation, not clipped at R_0: a variant whose
+    mean curve stays above its start removes more than all of the drop, with a spread, so b1 and b2 are decided
+    (with the clipped drop every seed gave exactly 1, no spread, and the lines were inconclusive)."""
+    ws = group("ws_td3", dip=60)
+    above = findings_of([ws, group("ws_td3_q", dip=-10, final=110)], claims=("b1", "b2"))  # rises 10 at the start
+    (line,) = [f for key, f in above.items() if key[0] == "b2"]
+    e = line.estimate
+    assert e.point[0] > 1.0 and e.se[0] > 0 and e.low[0] < e.point[0] < e.high[0]
+    assert verdict(above, "b1") == SUPPORTED and verdict(above, "b2") == SUPPORTED
+
+
 # --- c: CCL-PQD drops less, for some α (Holm) ------------------------------------------------------------------------
 def test_claim_c_is_holm_corrected_over_its_alphas():
     ws = group("ws_td3", dip=60)

@@ -135,7 +135,10 @@ CHOICES = {"mode": ("auto", "identical", "agreement")}
 def _method_choices() -> str:
     from wsrl import methods
 
-    return ": " + ", ".join(sorted(methods.registry()))
+    try:
+        return ": " + ", ".join(sorted(methods.registry()))
+    except methods.MethodError as exc:
+        return f" (the registry fails: {exc})"
 
 
 def _parser(list_methods: bool = False) -> argparse.ArgumentParser:
@@ -178,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     from wsrl import config as config_module
     from wsrl import resume
     from wsrl.io import CheckpointError, OutputError
+    from wsrl.methods import MethodError
     from wsrl.reference import ReferenceDiffers
     from wsrl.stages.common import StageError
 
@@ -190,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = config_module.load([Path(p) for p in args.config])
         check_arguments(config, args.stage, args)
-    except config_module.ConfigError as exc:
+    except (config_module.ConfigError, MethodError) as exc:
         print(f"wsrl {args.stage}: error: {exc}", file=sys.stderr)
         return USAGE_EXIT
     try:

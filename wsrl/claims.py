@@ -185,25 +185,24 @@ def relative_drop(ws: Group, intervals: Intervals, key: str) -> Estimates:
     return intervals.estimate(ws.n, statistic, key)
 
 
+def _policy_drop_ratio(mine: GroupCurves, reference: GroupCurves, index) -> np.ndarray:
+    """Mine's policy-phase drop over the reference's (GroupCurves.policy_drops, unclipped), NaN where the
+    reference's mean curve does not dip below its start (no drop to remove)."""
+    theirs = reference.policy_drops(index)[1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(theirs < 0, mine.policy_drops(index)[1] / theirs, np.nan)
+
+
 def drop_removed(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, key: str) -> Estimates:
-    """1 - (drop of mine's mean curve) / (drop of the reference's), seeds paired (same order) and resampled jointly."""
-
-    def statistic(index):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([1.0 - mine.drops(index)[1] / reference.drops(index)[1]])
-
-    return intervals.estimate(mine.n, statistic, key)
+    """1 - (mine's policy-phase drop) / (the reference's), of the mean curves, seeds paired (same order) and
+    resampled jointly: above 1 where mine stays above its start."""
+    return intervals.estimate(mine.n, lambda index: np.stack([1.0 - _policy_drop_ratio(mine, reference, index)]), key)
 
 
 def drop_ratio(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, key: str) -> Estimates:
-    """(drop of mine's mean curve) / (drop of the reference's), seeds paired (same order) and resampled jointly:
+    """(mine's policy-phase drop) / (the reference's), seeds paired (same order) and resampled jointly:
     1 - drop_removed (h, "similar degradation")."""
-
-    def statistic(index):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([mine.drops(index)[1] / reference.drops(index)[1]])
-
-    return intervals.estimate(mine.n, statistic, key)
+    return intervals.estimate(mine.n, lambda index: np.stack([_policy_drop_ratio(mine, reference, index)]), key)
 
 
 def paired_difference(mine: GroupCurves, reference: GroupCurves, metrics: list[str], intervals: Intervals,

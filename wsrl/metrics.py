@@ -168,6 +168,15 @@ class GroupCurves:
         m = self.returns[index].mean(axis=-2)
         return m[..., 0], m.min(axis=-1) - m[..., 0]
 
+    def policy_drops(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(m_0, the lowest evaluation of the mean curve after the policy phase starts minus m_0) of the runs picked
+        by `index`. Not clipped at 0 (max drop is: m_0 itself is on the curve): a mean curve that stays above its
+        start has a positive value, so the share of a drop another group removes keeps its spread over seeds where
+        that group never dips (claims b1, b2 and h; with the clipped drop every seed gave exactly 1)."""
+        m = self.returns[index].mean(axis=-2)
+        after = m[..., self.window + 1:] if self.window + 1 < m.shape[-1] else m[..., -1:]
+        return m[..., 0], after.min(axis=-1) - m[..., 0]
+
     def values(self, index: np.ndarray) -> np.ndarray:
         """SUMMARY_VALUES of the runs picked by `index` ([..., n] seeds): shape [values, ...] (rows: VALUE)."""
         picked = self.returns[index]  # [..., n, T]

@@ -34,7 +34,8 @@ import yaml
 
 from wsrl import config as study_config
 from wsrl import grid
-from wsrl.io import atomic_path, file_sha256, load_parquet, save_parquet, save_text, save_yaml
+from wsrl.io import (atomic_path, content_digest, file_sha256, load_parquet, load_torch, save_parquet, save_text,
+                     save_yaml)
 from wsrl.metrics import GROUP
 from wsrl.stages.common import StageError, package_commit
 from wsrl.statistics import holm
@@ -93,29 +94,46 @@ def platform_fingerprint() -> dict:
             "mujoco": mujoco.__version__, "gymnasium": gymnasium.__version__}
 
 
-def build_commit() -> str:
-    """The commit that aggregated the study (recorded beside its tables), else this checkout's, said so."""
-    recorded = Path(grid.RESULTS_DIR) / "config.yaml"
-    try:
-        commit = (yaml.safe_load(recorded.read_text()) or {}).get("commit")
-    except (OSError, yaml.YAMLError):
-        commit = None
-    return commit or f"{package_commit()} (this checkout's: {recorded} records none)"
+def recorded_commits() -> dict[str, str]:
+    """The commit each results stage recorded beside its outputs (aggregate, findings, paper comparison, plot)."""
+    commits = {}
+    for path in sorted(Path(grid.RESULTS_DIR).glob("**/*config.yaml")):
+        try:
+            recorded = yaml.safe_load(path.read_text()) or {}
+        except (OSError, yaml.YAMLError):
+            continue
+        if isinstance(recorded, dict) and recorded.get("commit"):
+            commits[str(path)] = recorded["commit"]
+    return commits
+
+
+def build_commit(commits: dict[str, str]) -> str:
+    """The commit that aggregated the study, else this checkout's, said so."""
+    aggregated = commits.get(str(Path(grid.RESULTS_DIR) / "config.yaml"))
+    return aggregated or f"{package_commit()} (this checkout's: the study's tables record none)"
 
 
 # The stages every run of a panel shares (its expert, its behavioural actor): seeds do not resample them, so a
-# rebuild that made other ones starts every run of the panel elsewhere.
+# rebuild that made other ones starts every run of the panel elsewhere. Compared by the numbers they hold.
 SHARED_CHECKPOINTS = ("data/experts/*/*/expert.pt", "data/bc/*/*/actor.pt", "data/bc_sources/*/*/actor.pt")
 
 
+def _numbers(obj, prefix: str = "") -> dict:
+    """Every tensor and array in a checkpoint, by its key path: what it holds, not how torch laid the file out (an
+    archive's bytes name the temporary file it was written to)."""
+    import torch
+
+    if isinstance(obj, dict):
+        return {k: v for key, value in obj.items() for k, v in _numbers(value, f"{prefix}/{key}").items()}
+    if isinstance(obj, (list, tuple)):
+        return {k: v for i, value in enumerate(obj) for k, v in _numbers(value, f"{prefix}/{i}").items()}
+    return {prefix: obj} if isinstance(obj, (torch.Tensor, np.ndarray)) else {}
+
+
 def shared_checkpoints() -> dict[str, str]:
-    """path -> SHA-256 (its sidecar's, written with it) of the shared stages' checkpoints this study has."""
-    found = {}
-    for pattern in SHARED_CHECKPOINTS:
-        for path in sorted(Path(".").glob(pattern)):
-            sidecar = path.with_name(path.name + ".sha256")
-            found[str(path)] = sidecar.read_text().split()[0] if sidecar.is_file() else file_sha256(path)
-    return found
+    """path -> digest of the numbers (io.content_digest of every tensor) of the shared stages' checkpoints."""
+    return {str(path): content_digest(_numbers(load_torch(path, what="shared checkpoint")))
+            for pattern in SHARED_CHECKPOINTS for path in sorted(Path(".").glob(pattern))}
 
 
 def core_hours(log_dir: str | Path = "data/logs") -> tuple[float, int]:
@@ -141,6 +159,7 @@ def export(config: dict, name: str, out: str | None = None) -> None:
             f"(snakemake -j2 with this config)")
     target = Path(out or REFERENCE_DIR) / name
     hours, jobs = core_hours()
+    commits = recorded_commits()
     with atomic_path(target, directory=True) as tmp:
         files = [f for f in (*REQUIRED_FILES, *OPTIONAL_FILES) if (results / f).is_file()]
         for directory, suffixes in COPIED_DIRS.items():
@@ -153,7 +172,8 @@ def export(config: dict, name: str, out: str | None = None) -> None:
         runs = load_parquet(results / "run_metrics.parquet", what="run metrics table")
         save_yaml({
             "study": name,
-            "commit": build_commit(),
+            "commit": build_commit(commits),
+            "stage_commits": commits,  # each results stage's, where one was rerun by a later commit
             "config_digest": study_config.digest(config),
             "platform": platform_fingerprint(),
             "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),

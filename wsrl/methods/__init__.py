@@ -1,8 +1,12 @@
-"""Warm-start methods. Each module in this package states how one method differs from TD3.
+"""Warm-start methods. Each module in this package states how one method differs from its base.
 
 A module defines `METHOD = Method(...)`; the registry below finds it, the config schema
 gains its options, and the DAG its runs. Adding a method means adding a module here and
 an entry under `methods:` in the config; nothing else.
+
+A method from outside the package: an installed distribution that declares an entry point in the group
+`wsrl.methods` naming its Method (`[project.entry-points."wsrl.methods"] my_method = "my_pkg.my_method:METHOD"`,
+README "Your own method"); the registry checks it exactly as an in-tree one.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import importlib
 import pkgutil
 from dataclasses import dataclass, field
 from functools import cache
+from importlib.metadata import entry_points
 from typing import Any
 from collections.abc import Callable
 
@@ -53,20 +58,44 @@ class Method:
         return CRITIC in self.loads or BUFFER in self.loads
 
 
+ENTRY_POINTS = "wsrl.methods"  # the entry-point group of methods from other distributions
+
+
+class MethodError(RuntimeError):
+    """A method definition the registry refuses (the message names where it comes from)."""
+
+
+def _external_methods() -> list[tuple[Method, str]]:
+    """(Method, where it comes from) of every installed entry point of ENTRY_POINTS."""
+    found = []
+    for point in entry_points(group=ENTRY_POINTS):
+        where = f"entry point {point.name!r} = {point.value!r} of {point.dist.name if point.dist else 'unknown'}"
+        try:
+            method = point.load()
+        except Exception as exc:  # an installed package that cannot import: say which one
+            raise MethodError(f"{where} (group {ENTRY_POINTS!r}) does not load: {type(exc).__name__}: {exc}") from exc
+        if not isinstance(method, Method):
+            raise MethodError(f"{where} is a {type(method).__name__}, not a wsrl.methods.Method")
+        found.append((method, where))
+    return found
+
+
 @cache
 def registry() -> dict[str, Method]:
     methods: dict[str, Method] = {}
-    for info in pkgutil.iter_modules(__path__):
-        module = importlib.import_module(f"{__name__}.{info.name}")
-        method = getattr(module, "METHOD", None)
+    where: dict[str, str] = {}
+    modules = [(getattr(importlib.import_module(f"{__name__}.{info.name}"), "METHOD", None), f"{__name__}.{info.name}")
+               for info in pkgutil.iter_modules(__path__)]
+    for method, origin in [*modules, *_external_methods()]:
         if method is None:
             continue  # a helper module (shared math), not a method
         if method.name in methods:
-            raise RuntimeError(f"two modules define method {method.name!r}")
+            raise MethodError(f"two definitions of method {method.name!r}: {where[method.name]} and {origin}")
         base = bases.get(method.base).agent
         if method.agent is not None and not issubclass(method.agent, base):
-            raise RuntimeError(f"method {method.name!r} names base {method.base!r} but its agent is no {base.__name__}")
-        methods[method.name] = method
+            raise MethodError(f"method {method.name!r} ({origin}) names base {method.base!r} but its agent is no "
+                               f"{base.__name__}")
+        methods[method.name], where[method.name] = method, origin
     return dict(sorted(methods.items()))
 
 
