@@ -62,7 +62,7 @@ UPSTREAM = ("experts", "demos", "minari", "bc", "pretrain")  # the smoke study's
 def _install(tmp_path: Path, module: str) -> Path:
     """The package built and installed with pip into a directory of its own (the test's PYTHONPATH)."""
     package, site = tmp_path / "package", tmp_path / "site"
-    package.mkdir()
+    package.mkdir(parents=True)
     (package / "pyproject.toml").write_text(PYPROJECT)
     (package / f"{PACKAGE}.py").write_text(module)
     result = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",

@@ -94,7 +94,8 @@ def test_the_smoke_study_beside_its_shipped_reference(smoke_study):
     form is checked)."""
     provenance = reference.load_provenance(SHIPPED)
     assert provenance["runs"] > 0 and provenance["core_hours"] > 0 and provenance["commit"]
-    result = snakemake(smoke_study, "results/reference/smoke.md", "--configfile", str(SMOKE_CONFIG), check=False)
+    result = snakemake(smoke_study, "results/reference/smoke.md", "--forcerun", "compare_reference", "--configfile",
+                       str(SMOKE_CONFIG), check=False)
     log = (smoke_study / "data" / "logs" / "compare_reference" / "smoke.log").read_text()
     if reference.platform_fingerprint() == provenance["platform"]:
         assert result.returncode == 0, log

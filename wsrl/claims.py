@@ -45,7 +45,8 @@ CLAIMS = {
     "b1": Claim("the expert's critic (and buffer) makes the drop less severe",
                 "\"Degradation is less severe when Q-net and/or buffer is loaded along with the actor\" (Fig 1)",
                 "the fraction of WS-TD3's drop that ws_td3_q (ws_td3_qbuf) removes is above 0, each on its own "
-                "(the mean curves' max drops, seeds paired)"),
+                "(each mean curve's drop from its lowest evaluation after the policy phase starts, not clipped at "
+                "m_0: a curve that never dips removes more than all of it; seeds paired)"),
     "b2": Claim("the expert's critic (and buffer) removes most of the drop",
                 "\"Why then does training with Q_β lead to stable policy updates whereas Q_NL results in severe "
                 "degeneration in policy performance?\" (section 3.3)",
@@ -85,7 +86,8 @@ CLAIMS = {
                "same fundamental core, like SAC and DDPG, exhibit similar degradation.\" (section 3)",
                "for each of ws_ddpg and ws_sac (wsrl.bases), three lines, each its own test (the claim is their "
                "conjunction): its max drop under claim a's rule (below -{severe_drop:g} of abs(m_0)), and the ratio "
-               "of its mean curve's max drop to WS-TD3's (seeds paired, resampled jointly) above 1 - "
+               "of its mean curve's drop to WS-TD3's (as claim b1 reads them; seeds paired, resampled jointly) "
+               "above 1 - "
                "{most_of_the_drop:g} and below 1 / (1 - {most_of_the_drop:g}): similar, neither much milder nor much "
                "deeper. The ratio lines are decided only where claim a holds (a ratio to a drop that is not severe "
                "says nothing) and are inconclusive otherwise"),
