@@ -524,3 +524,17 @@ def test_same_config_and_seed_give_the_same_numbers(smoke_study, smoke_config, m
     warmstart(smoke_config, key.env, key.level, key.source, key.method, key.alpha, key.seed)
     after = pd.read_parquet(key.curve)
     pd.testing.assert_frame_equal(before.drop(columns="wall_seconds"), after.drop(columns="wall_seconds"))
+
+
+def test_the_api_loads_the_built_studys_tables(smoke_study, smoke_config):
+    from wsrl import api
+
+    study = api.load_study(smoke_study)
+    for name in ("curves", "run_metrics", "summary", "comparisons", "findings"):
+        expected = pd.read_parquet(smoke_study / "results" / f"{name}.parquet")
+        pd.testing.assert_frame_equal(getattr(study, name), expected)
+    assert study.config["seeds"] == smoke_config["seeds"]
+    # the API's run metrics of the study's own curves are the study's
+    policy_starts = {m: grid.policy_start(smoke_config, m) for m in study.curves["method"].unique()}
+    again = api.run_metrics(study.curves, policy_starts, smoke_config["metrics"]["final_evaluations"])
+    pd.testing.assert_frame_equal(again, study.run_metrics)

@@ -55,15 +55,16 @@ def coverage_of(method: str, n: int, quantity: str | None) -> tuple[float, str]:
                    f"{shape} curve; {normal:.1%} under normal noise and a sharp curve)")
 
 
-def panel_groups(curves: pd.DataFrame, config: dict) -> list[Group]:
-    """A panel's groups: each method x α's complete runs as GroupCurves, and how many diverged."""
+def panel_groups(curves: pd.DataFrame, config: dict, policy_starts: dict[str, int] | None = None) -> list[Group]:
+    """A panel's groups: each method x α's complete runs as GroupCurves, and how many diverged. `policy_starts`:
+    each method's first policy step (default: the config's phases, grid.policy_start)."""
     final = config["metrics"]["final_evaluations"]
     groups = []
     for (method, alpha), rows in curves.groupby(["method", "alpha"], dropna=False, sort=True, observed=True):
         diverged = rows.groupby("seed")["diverged_at"].first().notna()
         complete = rows[rows["seed"].isin(diverged.index[~diverged])]
         seeds = np.array(sorted(complete["seed"].unique()), dtype=np.int64)
-        policy_start = grid.policy_start(config, method)
+        policy_start = policy_starts[method] if policy_starts is not None else grid.policy_start(config, method)
         curves_of = (GroupCurves.of(complete, policy_start, final) if len(seeds)
                      else GroupCurves(np.array([0]), np.empty((0, 1)), 0, final))
         groups.append(Group(method, float(alpha), seeds, curves_of, int(diverged.sum())))
@@ -103,7 +104,10 @@ def _row(finding: Finding, panel, method_name: str) -> dict:
             "notes": "; ".join(notes), "verdict": finding.verdict}
 
 
-def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | None) -> pd.DataFrame:
+def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | None,
+             policy_starts: dict[str, int] | None = None) -> pd.DataFrame:
+    """Every claim's lines and verdicts of every panel with a ws_td3 group, and across envs. `config` needs only
+    its statistics, findings and metrics sections when `policy_starts` (method -> first policy step) is given."""
     intervals = Intervals.from_config(config)
     statistics = config["statistics"]
     thresholds = Thresholds.from_config(config)
@@ -123,7 +127,7 @@ def findings(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | Non
                     raise StageError(f"diagnostics table q_percentiles lacks a critic for seed(s) "
                                      f"{table.index[~np.isfinite(differences)].tolist()} of {env} {level} "
                                      f"{source}; rebuild it")
-        groups = panel_groups(here, config)
+        groups = panel_groups(here, config, policy_starts)
         every_panel[panel] = groups
         for finding in panel_findings(groups, differences, thresholds, intervals, statistics["min_seeds"],
                                       f"{env}|{level}|{source}"):
