@@ -82,7 +82,7 @@ class OffPolicyRun:
         self.step = 0
         self.rows: list[dict] = []
         self.episode_return, self.last_episode_return, self.episodes = 0.0, math.nan, 0
-        self.started = time.perf_counter()
+        self.started, self.started_step = time.perf_counter(), 0  # this process's start (a resumed run's too)
         self.elapsed_before = 0.0  # wall seconds of the stages this run was forked from
         spec = agent.spec
         self.low, self.high = spec.action_low, spec.action_high
@@ -152,11 +152,14 @@ class OffPolicyRun:
         self.rows.append(row)
         self.agent.end_evaluation(row)
         elapsed = time.perf_counter() - self.started
+        done = self.step - self.started_step
+        rate = done / elapsed if done and elapsed > 0 else math.nan  # env steps per second since this process began
+        eta = (self.phases.total - self.step) / rate if rate == rate else math.nan
         print(
             f"[{self.label}] step {self.step:>8d}/{self.phases.total} {row['phase']:<11s} "
             f"eval {row['return_mean']:10.1f} ± {row['return_std']:7.1f}  "
             f"train-ep {self.last_episode_return:10.1f}  critic-loss {row['critic_loss']:10.4g}  "
-            f"α {row['alpha_effective']:.3g}  {elapsed:7.0f}s",
+            f"α {row['alpha_effective']:.3g}  {elapsed:7.0f}s  {rate:6.0f} steps/s  eta {_duration(eta)}",
             flush=True,
             file=sys.stdout,
         )
@@ -222,4 +225,12 @@ class OffPolicyRun:
             self.buffer.load_state_dict(state["buffer"], source)
         self.episodes, self.last_episode_return = state["episodes"], state["last_episode_return"]
         self.elapsed_before = state["wall_seconds"]
-        self.started = time.perf_counter()
+        self.started, self.started_step = time.perf_counter(), self.step
+
+
+def _duration(seconds: float) -> str:
+    """h:mm:ss of an estimate (at the rate so far: the policy phase runs slower than collection), '-' without one."""
+    if not seconds == seconds or seconds == math.inf:
+        return "-"
+    seconds = int(round(seconds))
+    return f"{seconds // 3600}:{seconds % 3600 // 60:02d}:{seconds % 60:02d}"
