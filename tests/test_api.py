@@ -35,6 +35,10 @@ def test_run_metrics_of_another_code_bases_curves_are_the_hand_computed_ones():
         row = runs[runs["seed"] == seed].iloc[0]
         assert row["max_drop"] == pytest.approx(r.min() - r[0]) and row["max_performance"] == pytest.approx(r.max())
         assert row["final_performance"] == pytest.approx(r[-3:].mean()) and row["initial_return"] == r[0]
+        assert row["policy_start"] == POLICY_START
+        # dip area: the mean shortfall below R_0 over the evaluations after the policy start (steps > it)
+        after = run["global_step"].to_numpy() > POLICY_START
+        assert row["dip_area"] == pytest.approx(np.maximum(0.0, r[0] - r[after]).mean())
     summary = api.summarise(curves, POLICY_START)
     mean = frame.groupby("global_step")["episodic_return"].mean().to_numpy()
     assert len(summary) == 1 and summary["max_drop"].iloc[0] == pytest.approx(mean.min() - mean[0])
@@ -71,3 +75,12 @@ def test_what_a_frame_lacks_is_named():
         api.findings(curves, POLICY_START)
     with pytest.raises(api.CurveError, match="policy_start has no step for method\\(s\\) my_td3"):
         api.run_metrics(curves, {"ws_td3": POLICY_START})
+    floats = frame.assign(run_seed=frame["run_seed"] + 0.5)
+    with pytest.raises(api.CurveError, match="seeds must be whole numbers"):
+        api.prepare_curves(floats, step="global_step", return_="episodic_return", seed="run_seed")
+    # episode-end logs: each seed's own steps, none shared, so there is no mean curve to read
+    staggered = frame.assign(global_step=frame["global_step"] + frame["run_seed"])
+    curves = api.prepare_curves(staggered, step="global_step", return_="episodic_return", seed="run_seed")
+    with pytest.raises(api.CurveError, match="share 0 evaluation step\\(s\\)"):
+        api.summarise(curves, POLICY_START)
+

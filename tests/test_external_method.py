@@ -118,5 +118,5 @@ def test_a_method_from_an_installed_package_is_validated_and_built(smoke_study, 
     broken = _install(tmp_path / "broken", "raise ImportError('no module named torchx')\n")
     failing = subprocess.run([sys.executable, "-m", "wsrl", "check-config", "--config", str(SMOKE_CONFIG)],
                              env={**os.environ, "PYTHONPATH": str(broken)}, capture_output=True, text=True)
-    assert failing.returncode != 0 and f"entry point '{NAME}'" in failing.stderr and "wsrl-tiny-method" in \
+    assert failing.returncode == 2 and f"entry point '{NAME}'" in failing.stderr and "wsrl-tiny-method" in \
         failing.stderr and "no module named torchx" in failing.stderr, failing.stderr[-2000:]

@@ -38,10 +38,31 @@ def test_agreement_is_welchs_test_holm_adjusted_over_every_test():
     p_ws = scipy.stats.ttest_ind([-100, -120, -90], [-400, -420, -410], equal_var=False).pvalue
     p_ccl = scipy.stats.ttest_ind([-10, -12, -11], [-11, -9, -13], equal_var=False).pvalue
     assert ws["p_value"] == pytest.approx(p_ws, rel=1e-12) and ccl["p_value"] == pytest.approx(p_ccl, rel=1e-12)
-    assert ws["p_adjusted"] == pytest.approx(min(1.0, 2 * min(p_ws, p_ccl)) if p_ws < p_ccl else p_ws)
+    assert p_ws < p_ccl and ws["p_adjusted"] == pytest.approx(2 * p_ws)  # Holm's first step: 2 tests
     assert ws["flagged"] and not ccl["flagged"]
     assert ws["difference"] == pytest.approx(-410.0 - (-310.0 / 3)) and np.isnan(ws["alpha"])
     assert list(table.columns) == list(reference.AGREEMENT)
+
+
+def test_holm_counts_only_the_tests_made():
+    ref = _runs({("ws_td3", np.nan): [-100.0, -120.0, -90.0], ("pex", 0.1): [5.0, 5.0, 5.0]})
+    new = _runs({("ws_td3", np.nan): [-400.0, -420.0, -410.0], ("pex", 0.1): [5.0, 5.0, 5.0]})
+    table = reference.agreement_tests(ref, new, metrics=("max_drop",))
+    ws = table[table["method"] == "ws_td3"].iloc[0]
+    assert ws["p_adjusted"] == pytest.approx(ws["p_value"])  # pex has no test: a family of one
+    assert np.isnan(table.loc[table["method"] == "pex", "p_adjusted"]).all()
+
+
+def test_curves_equal_in_value_are_equal_whatever_their_dtypes():
+    curve = pd.DataFrame({"env": "E-v0", "expert_level": "5", "source": "bc", "method": ["ws_td3"] * 2,
+                          "alpha": np.nan, "seed": 0, "step": [0, 10], "return_mean": [1.0, 2.0],
+                          "phase": pd.array(["collection", "policy"], dtype="string"),
+                          "diverged_at": pd.array([pd.NA, pd.NA], dtype="Int64")})
+    retyped = curve.assign(phase=curve["phase"].astype(object), diverged_at=curve["diverged_at"].astype("float64"),
+                           return_mean=curve["return_mean"].astype("float32"))
+    assert reference.curve_differences(curve, retyped).empty
+    assert reference.curve_differences(curve, curve.assign(phase=["collection", "critic_only"])).iloc[0][
+        "first_differing"] == "phase"
 
 
 def test_seeds_that_agree_on_both_sides_give_no_test_and_no_flag():
@@ -97,7 +118,10 @@ def test_the_smoke_study_beside_its_shipped_reference(smoke_study):
     result = snakemake(smoke_study, "results/reference/smoke.md", "--forcerun", "compare_reference", "--configfile",
                        str(SMOKE_CONFIG), check=False)
     log = (smoke_study / "data" / "logs" / "compare_reference" / "smoke.log").read_text()
-    if reference.platform_fingerprint() == provenance["platform"]:
+    from wsrl import config as study_config
+
+    same_config = study_config.digest(study_config.load([SMOKE_CONFIG])) == provenance["config_digest"]
+    if reference.platform_fingerprint() == provenance["platform"] and same_config:
         assert result.returncode == 0, log
         assert "**AGREES** — mode *identical*" in log and "0 runs differ." in log
     else:

@@ -9,8 +9,8 @@
     api.findings(curves, policy_start=50_000)      # the paper's claims, as results/findings.parquet has them
 
 A curve is one row per (run, evaluation): a step and the evaluation's mean return, a seed and a method per run.
-`policy_start` is the env step of a run's first policy update (an int for every method, or a dict by method):
-before it a warm-started run evaluates its behavioural start, and the drop is counted from there.
+`policy_start` is the env steps a run takes before its first policy update (an int for every method, or a dict
+by method): an evaluation at that step or before is its behavioural start, and the drop is counted from there.
 """
 
 from __future__ import annotations
@@ -100,7 +100,14 @@ def prepare_curves(frame: pd.DataFrame, *, step: str = "step", return_: str = "r
         bad = int(np.argmax(~np.isfinite(returns.to_numpy(np.float64))))
         raise CurveError(f"column {return_!r}: every return must be a finite number (row {bad} is "
                          f"{out['return_mean'].iloc[bad]!r})")
-    out["step"], out["return_mean"] = steps.astype(np.int64), returns.astype(np.float64)
+    seeds = pd.to_numeric(out["seed"], errors="coerce")
+    if seeds.isna().any() or (seeds != np.floor(seeds)).any() or (seeds < 0).any():
+        bad = int(np.argmax(seeds.isna() | (seeds != np.floor(seeds)) | (seeds < 0)))
+        raise CurveError(f"column {seed!r}: seeds must be whole numbers ≥ 0 (row {bad} is {out['seed'].iloc[bad]!r})")
+    if out["method"].isna().any():
+        raise CurveError(f"method missing in row {int(np.argmax(out['method'].isna()))}: every run needs one")
+    out["step"], out["return_mean"], out["seed"] = steps.astype(np.int64), returns.astype(np.float64), \
+        seeds.astype(np.int64)
     keys = [*metrics.GROUP, "seed", "step"]
     duplicated = out.duplicated(keys)
     if duplicated.any():
@@ -126,6 +133,13 @@ def _checked(curves: pd.DataFrame) -> pd.DataFrame:
     if missing:
         raise CurveError(f"not a curve table (it lacks {', '.join(missing)}): pass your frame through "
                          f"api.prepare_curves first")
+    for keys, group in curves.groupby(metrics.GROUP, dropna=False, observed=True):
+        shared = len(metrics.returns_matrix(group))
+        fewest = int(group.groupby("seed")["step"].nunique().min())
+        if shared < min(2, fewest):  # the group's mean curve is over the steps every seed has
+            raise CurveError(f"the runs of {dict(zip(metrics.GROUP, keys))} share {shared} evaluation step(s): a "
+                             f"mean curve needs its seeds evaluated at the same steps (an episode-end log such as "
+                             f"CleanRL's episodic_return is not; evaluate on a schedule, or bin the steps first)")
     return curves
 
 

@@ -174,8 +174,9 @@ class GroupCurves:
         start has a positive value, so the share of a drop another group removes keeps its spread over seeds where
         that group never dips (claims b1, b2 and h; with the clipped drop every seed gave exactly 1)."""
         m = self.returns[index].mean(axis=-2)
-        after = m[..., self.window + 1:] if self.window + 1 < m.shape[-1] else m[..., -1:]
-        return m[..., 0], after.min(axis=-1) - m[..., 0]
+        if self.window + 1 >= m.shape[-1]:  # no evaluation after the policy phase starts: no drop to read
+            return m[..., 0], np.full(m.shape[:-1], np.nan)
+        return m[..., 0], m[..., self.window + 1:].min(axis=-1) - m[..., 0]
 
     def values(self, index: np.ndarray) -> np.ndarray:
         """SUMMARY_VALUES of the runs picked by `index` ([..., n] seeds): shape [values, ...] (rows: VALUE)."""

@@ -141,7 +141,10 @@ def core_hours(log_dir: str | Path = "data/logs") -> tuple[float, int]:
     one): (core-hours, jobs)."""
     total, jobs = 0.0, 0
     for path in sorted(Path(log_dir).rglob("*.benchmark.tsv")):
-        table = pd.read_csv(path, sep="\t")
+        try:
+            table = pd.read_csv(path, sep="\t")
+        except pd.errors.EmptyDataError:  # a job killed before Snakemake wrote its benchmark
+            continue
         if "cpu_time" in table and len(table):
             total += float(pd.to_numeric(table["cpu_time"], errors="coerce").fillna(0.0).sum())
             jobs += 1
@@ -196,9 +199,14 @@ def load_provenance(reference: Path) -> dict:
         provenance = yaml.safe_load(path.read_text())
     except yaml.YAMLError as exc:
         raise study_config.ConfigError(f"{path} is unreadable ({exc})") from exc
-    for key in ("config_digest", "platform", "files"):
-        if not isinstance(provenance, dict) or key not in provenance:
-            raise study_config.ConfigError(f"{path} has no {key!r}: not a reference export-reference wrote")
+    for key, kind in (("config_digest", str), ("platform", dict), ("files", dict)):
+        if not isinstance(provenance, dict) or not isinstance(provenance.get(key), kind):
+            raise study_config.ConfigError(f"{path} has no {key!r} ({kind.__name__}): not a reference "
+                                           f"export-reference wrote")
+    unlisted = [f for f in REQUIRED_FILES if f not in provenance["files"]]
+    if unlisted:
+        raise study_config.ConfigError(f"{path} lists no checksum for {', '.join(unlisted)}: not a reference "
+                                       f"export-reference wrote")
     for f, sha in provenance["files"].items():
         if not (reference / f).is_file():
             raise study_config.ConfigError(f"{reference / f} not found: the reference lists it in {path}")
@@ -220,10 +228,34 @@ def run_coverage(reference: pd.DataFrame, rebuild: pd.DataFrame) -> tuple[list[t
     return sorted(ref - new), sorted(new - ref)
 
 
+def same_values(a: pd.Series, b: pd.Series) -> bool:
+    """Equal values in order, missing where the other is missing; not the dtypes (a table written by another
+    pandas or pyarrow may type a column otherwise: the numbers are what the promise is about)."""
+    if len(a) != len(b):
+        return False
+    if pd.api.types.is_numeric_dtype(a) and pd.api.types.is_numeric_dtype(b):
+        return bool(np.array_equal(a.to_numpy(np.float64, na_value=np.nan), b.to_numpy(np.float64, na_value=np.nan),
+                                   equal_nan=True))
+    return bool(((a.isna().to_numpy() & b.isna().to_numpy())
+                 | (a.astype(object).to_numpy() == b.astype(object).to_numpy())).all())
+
+
+def diverged_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> pd.DataFrame:
+    """Groups both studies have whose number of diverged runs (run_metrics' diverged_at set) differs."""
+    def counts(frame: pd.DataFrame) -> pd.Series:
+        frame = frame.assign(alpha=frame["alpha"].fillna(-1.0), diverged=frame["diverged_at"].notna())
+        return frame.groupby(GROUP, observed=True)["diverged"].sum()
+
+    both = pd.concat({"reference": counts(reference), "rebuild": counts(rebuild)}, axis=1).dropna()
+    differ = both[both["reference"] != both["rebuild"]].astype("int64").reset_index()
+    return differ.assign(alpha=differ["alpha"].replace(-1.0, np.nan))
+
+
 def curve_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> pd.DataFrame:
     """Runs both studies have whose curves are not equal bit for bit: RUN, the first column that differs, and the
     largest |difference| of its returns."""
-    columns = [c for c in reference.columns if c not in (*NOT_COMPARED, *RUN, "step")]
+    columns = [c for c in dict.fromkeys([*reference.columns, *rebuild.columns])
+               if c not in (*NOT_COMPARED, *RUN, "step")]
     ref = _keyed(reference, [*RUN, "step"])
     new = _keyed(rebuild, [*RUN, "step"])
     rows = []
@@ -233,9 +265,8 @@ def curve_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> pd.Data
         except KeyError:
             continue  # run_coverage reports it
         ref_run = ref_run.droplevel(list(range(len(RUN))))
-        differing = ("step",) if not ref_run.index.equals(new_run.index) else tuple(
-            c for c in columns if c not in new_run or not ref_run[c].reset_index(drop=True).equals(
-                new_run[c].reset_index(drop=True)))
+        differing = ("step",) if not np.array_equal(ref_run.index.to_numpy(), new_run.index.to_numpy()) else tuple(
+            c for c in columns if c not in new_run or c not in ref_run or not same_values(ref_run[c], new_run[c]))
         if differing:
             common = ref_run.index.intersection(new_run.index)
             delta = (new_run.loc[common, "return_mean"] - ref_run.loc[common, "return_mean"]).abs()
@@ -279,8 +310,9 @@ def agreement_tests(reference: pd.DataFrame, rebuild: pd.DataFrame, level: float
                                                                        "rebuild_mean", "sd_rebuild", "n_rebuild")}
         frame.loc[tested, "p_value"] = scipy.stats.ttest_ind_from_stats(*column.values(), equal_var=False).pvalue
     frame["alpha"] = frame["alpha"].replace(-1.0, np.nan)
-    frame["p_adjusted"] = holm(frame["p_value"].to_numpy()) if len(frame) else np.array([], dtype=np.float64)
-    frame.loc[frame["p_value"].isna(), "p_adjusted"] = np.nan
+    frame["p_adjusted"] = np.nan  # Holm over the tests made (a row without a test is no member of the family)
+    if tested.any():
+        frame.loc[tested, "p_adjusted"] = holm(frame.loc[tested, "p_value"].to_numpy(np.float64))
     frame["flagged"] = (frame["p_adjusted"] <= level).fillna(False).astype(bool)
     return frame[list(AGREEMENT)]
 
@@ -314,6 +346,7 @@ class Comparison:
     missing: list
     extra: list
     shared_differing: list  # shared stages' checkpoints (expert, behavioural actor) both have, not equal
+    diverged: pd.DataFrame  # groups whose number of diverged runs differs (reported, not flagged)
     curves: pd.DataFrame | None  # identical mode
     agreement: pd.DataFrame
     claims: pd.DataFrame
@@ -339,7 +372,11 @@ class Comparison:
                     + "). Every run of their panels starts from another expert or behavioural actor, which its "
                       "seeds do not resample: R_0 and what follows can differ beyond the seeds' spread.", ""]
         out += ["## Runs", f"- only in the reference: {len(self.missing)}" + _listed(self.missing),
-                f"- only in this study: {len(self.extra)}" + _listed(self.extra), ""]
+                f"- only in this study: {len(self.extra)}" + _listed(self.extra),
+                f"- groups whose number of diverged runs differs (reported, not flagged; a diverged run has no "
+                f"metrics, so fewer seeds are tested): {len(self.diverged)}", ""]
+        if len(self.diverged):
+            out += [_table(self.diverged), ""]
         if self.curves is not None:
             out += ["## Curves (identical mode: equal bit for bit, wall-clock time aside)",
                     f"{len(self.curves)} runs differ" + (":" if len(self.curves) else "."), ""]
@@ -382,7 +419,7 @@ def _platform(fingerprint: dict) -> str:
 def _listed(keys: list, limit: int = 10) -> str:
     if not keys:
         return ""
-    shown = "; ".join("/".join(str(v) for v in key) for key in keys[:limit])
+    shown = "; ".join("/".join("none" if v == -1.0 else str(v) for v in key) for key in keys[:limit])
     return f" ({shown}{' ...' if len(keys) > limit else ''})"
 
 
@@ -416,11 +453,13 @@ def compare(config: dict, reference: str | Path, mode: str = "auto", level: floa
     shared_differing = sorted(p for p in set(theirs) & set(ours) if theirs[p] != ours[p])
     ref_runs, new_runs = both("run_metrics.parquet", "run metrics table")
     missing, extra = run_coverage(ref_runs, new_runs)
+    diverged = diverged_differences(ref_runs, new_runs)
     curves = None
     if chosen == "identical":
         curves = curve_differences(*both("curves.parquet", "curves table"))
     claims, lines_differing, lines_compared = verdict_differences(*both("findings.parquet", "findings table"))
-    return Comparison(reference, chosen, reason, provenance, here, digest, missing, extra, shared_differing, curves,
+    return Comparison(reference, chosen, reason, provenance, here, digest, missing, extra, shared_differing, diverged,
+                      curves,
                       agreement_tests(ref_runs, new_runs, level), claims, lines_differing, lines_compared, level)
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib
 import pkgutil
+import re
 from dataclasses import dataclass, field
 from functools import cache
 from importlib.metadata import entry_points
@@ -59,6 +60,7 @@ class Method:
 
 
 ENTRY_POINTS = "wsrl.methods"  # the entry-point group of methods from other distributions
+NAME = re.compile(r"[a-z][a-z0-9_]*")  # what a method name may be (workflow/rules/common.smk's wildcard)
 
 
 class MethodError(RuntimeError):
@@ -76,6 +78,8 @@ def _external_methods() -> list[tuple[Method, str]]:
             raise MethodError(f"{where} (group {ENTRY_POINTS!r}) does not load: {type(exc).__name__}: {exc}") from exc
         if not isinstance(method, Method):
             raise MethodError(f"{where} is a {type(method).__name__}, not a wsrl.methods.Method")
+        if method.name != point.name:
+            raise MethodError(f"{where} names a Method called {method.name!r}: the entry point's name is its method's")
         found.append((method, where))
     return found
 
@@ -91,6 +95,12 @@ def registry() -> dict[str, Method]:
             continue  # a helper module (shared math), not a method
         if method.name in methods:
             raise MethodError(f"two definitions of method {method.name!r}: {where[method.name]} and {origin}")
+        if not NAME.fullmatch(method.name):
+            raise MethodError(f"method {method.name!r} ({origin}): a name is lower-case letters, digits and _, "
+                              f"starting with a letter (it names directories and Snakemake wildcards)")
+        if method.base not in bases.BASES:
+            raise MethodError(f"method {method.name!r} ({origin}) names base {method.base!r}; known: "
+                              f"{', '.join(bases.BASES)}")
         base = bases.get(method.base).agent
         if method.agent is not None and not issubclass(method.agent, base):
             raise MethodError(f"method {method.name!r} ({origin}) names base {method.base!r} but its agent is no "
