@@ -337,7 +337,7 @@ def test_raising_an_experts_budget_continues_its_state(expert_reference, tmp_pat
     workdir = tmp_path / "run"
     workdir.mkdir()
     code, _, err = _finish(_stage(workdir, short, *args))
-    assert code == 2 and f"not reached within config.envs.HalfCheetah-v5.expert.max_steps = {budget} " in err, err
+    assert code == 1 and f"not reached within config.envs.HalfCheetah-v5.expert.max_steps = {budget} " in err, err
     code, out, err = _finish(_stage(workdir, long, *args))
     assert code == 0 and "resuming from step" in out, err
     for path in _expert_files("5"):
@@ -403,7 +403,7 @@ def test_a_live_process_keeps_its_resume_state(smoke_study, fast_resume, tmp_pat
     finally:
         first.kill()
         first.communicate()
-    assert code == 2 and f"held by a live process (PID {first.pid} on this host)" in err, err
+    assert code == 1 and f"held by a live process (PID {first.pid} on this host)" in err, err
 
 
 @pytest.mark.study
@@ -420,7 +420,7 @@ def test_a_broken_resume_state_says_what_works(smoke_study, fast_resume, tmp_pat
         (resume_dir / "buffer-0.pt").unlink()
     code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
     relative = resume_dir.relative_to(workdir)
-    assert code == 2 and f"delete the whole directory {relative} (rm -r {relative}) and rerun" in err, err
+    assert code == 1 and f"delete the whole directory {relative} (rm -r {relative}) and rerun" in err, err
     shutil.rmtree(resume_dir)  # ... and that works
     code, _, err = _finish(_stage(workdir, fast_resume, *_warmstart_args(key)))
     assert code == 0, err
