@@ -217,9 +217,21 @@ def load_provenance(reference: Path) -> dict:
 
 
 # --- comparison --------------------------------------------------------------------------------------------
+# A method without α has NaN there, which no groupby or index matches: it stands as this key while compared.
+NO_ALPHA_KEY = -1.0
+
+
+def _alpha_keyed(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.assign(alpha=frame["alpha"].fillna(NO_ALPHA_KEY))
+
+
+def _alpha_restored(frame: pd.DataFrame) -> pd.DataFrame:
+    return frame.assign(alpha=frame["alpha"].replace(NO_ALPHA_KEY, np.nan))
+
+
 def _keyed(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
     """`frame` indexed by `columns`, NaN α (a method without one) kept as a key."""
-    return frame.assign(alpha=frame["alpha"].fillna(-1.0)).set_index(columns).sort_index()
+    return _alpha_keyed(frame).set_index(columns).sort_index()
 
 
 def run_coverage(reference: pd.DataFrame, rebuild: pd.DataFrame) -> tuple[list[tuple], list[tuple]]:
@@ -243,12 +255,12 @@ def same_values(a: pd.Series, b: pd.Series) -> bool:
 def diverged_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> pd.DataFrame:
     """Groups both studies have whose number of diverged runs (run_metrics' diverged_at set) differs."""
     def counts(frame: pd.DataFrame) -> pd.Series:
-        frame = frame.assign(alpha=frame["alpha"].fillna(-1.0), diverged=frame["diverged_at"].notna())
+        frame = _alpha_keyed(frame).assign(diverged=frame["diverged_at"].notna())
         return frame.groupby(GROUP, observed=True)["diverged"].sum()
 
     both = pd.concat({"reference": counts(reference), "rebuild": counts(rebuild)}, axis=1).dropna()
     differ = both[both["reference"] != both["rebuild"]].astype("int64").reset_index()
-    return differ.assign(alpha=differ["alpha"].replace(-1.0, np.nan))
+    return _alpha_restored(differ)
 
 
 def curve_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> pd.DataFrame:
@@ -273,7 +285,7 @@ def curve_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> pd.Data
             rows.append({**dict(zip(RUN, key)), "first_differing": differing[0],
                          "max_abs_return_difference": float(delta.max()) if len(delta) else float("nan")})
     frame = pd.DataFrame(rows, columns=[*RUN, "first_differing", "max_abs_return_difference"])
-    return frame.assign(alpha=frame["alpha"].replace(-1.0, np.nan))
+    return _alpha_restored(frame)
 
 
 def agreement_tests(reference: pd.DataFrame, rebuild: pd.DataFrame, level: float = DEFAULT_LEVEL,
@@ -281,8 +293,7 @@ def agreement_tests(reference: pd.DataFrame, rebuild: pd.DataFrame, level: float
     """Each group's run metrics in two studies (run_metrics tables): Welch's two-sided t test of a difference
     in mean over seeds, Holm over every test, flagged where the adjusted p ≤ level."""
     def by_group(frame: pd.DataFrame) -> dict[tuple, pd.DataFrame]:
-        frame = frame.assign(alpha=frame["alpha"].fillna(-1.0))
-        return {key: runs for key, runs in frame.groupby(GROUP, sort=True, observed=True)}
+        return {key: runs for key, runs in _alpha_keyed(frame).groupby(GROUP, sort=True, observed=True)}
 
     rows = []
     ref, new = by_group(reference), by_group(rebuild)
@@ -309,7 +320,7 @@ def agreement_tests(reference: pd.DataFrame, rebuild: pd.DataFrame, level: float
         column = {name: stats[name].to_numpy(np.float64) for name in ("reference_mean", "sd_reference", "n_reference",
                                                                        "rebuild_mean", "sd_rebuild", "n_rebuild")}
         frame.loc[tested, "p_value"] = scipy.stats.ttest_ind_from_stats(*column.values(), equal_var=False).pvalue
-    frame["alpha"] = frame["alpha"].replace(-1.0, np.nan)
+    frame = _alpha_restored(frame)
     frame["p_adjusted"] = np.nan  # Holm over the tests made (a row without a test is no member of the family)
     if tested.any():
         frame.loc[tested, "p_adjusted"] = holm(frame.loc[tested, "p_value"].to_numpy(np.float64))
@@ -325,7 +336,7 @@ def verdict_differences(reference: pd.DataFrame, rebuild: pd.DataFrame) -> tuple
     def verdicts(frame: pd.DataFrame, scope: str) -> pd.Series:
         rows = frame[frame["scope"] == scope]
         columns = key if scope == "claim" else [*key, "alpha", "quantity", "statement"]
-        return rows.assign(alpha=rows["alpha"].fillna(-1.0)).set_index(columns)["verdict"].astype(object)
+        return _alpha_keyed(rows).set_index(columns)["verdict"].astype(object)
 
     claims = pd.concat({"reference": verdicts(reference, "claim"), "rebuild": verdicts(rebuild, "claim")},
                        axis=1).fillna("(none)")
@@ -419,7 +430,7 @@ def _platform(fingerprint: dict) -> str:
 def _listed(keys: list, limit: int = 10) -> str:
     if not keys:
         return ""
-    shown = "; ".join("/".join("none" if v == -1.0 else str(v) for v in key) for key in keys[:limit])
+    shown = "; ".join("/".join("none" if v == NO_ALPHA_KEY else str(v) for v in key) for key in keys[:limit])
     return f" ({shown}{' ...' if len(keys) > limit else ''})"
 
 
