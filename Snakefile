@@ -1,7 +1,8 @@
 # wsrl: warm-start off-policy RL study.
 #   snakemake -j2                                  the default study (config/config.yaml)
 #   snakemake -j2 --configfile config/smoke.yaml   the CI-sized smoke study
-#   snakemake -j2 results/envs/HalfCheetah-v5/summary.parquet   one environment
+#   snakemake -j2 results/panels/HalfCheetah-v5/4000/bc/tables/table1.md   one panel (env, level, source)
+#   snakemake -j2 results/envs/HalfCheetah-v5/summary.parquet   one environment's tables
 # The rules live in workflow/rules/, the code they call in wsrl/ (python -m wsrl <stage>).
 
 from pathlib import Path
@@ -38,3 +39,25 @@ rule all:
     default_target: True
     input:
         grid.all_targets(STUDY),
+
+
+# While the study is incomplete (a target that is one panel, or `--keep-going` past a failed job),
+# results/partial/index.md says which panels are built and which are missing, with the built ones'
+# verdicts and Table I rows merged; once every result exists it is removed.
+def merge_panels(log):
+    from wsrl.stages import panel
+
+    try:
+        done = panel.merge(STUDY)
+    except Exception as error:  # the report of the partial state must not hide the run's own outcome
+        done = f"results/partial/ not written: {error}"
+    if done:
+        print(f"wsrl: {done}")
+
+
+onsuccess:
+    merge_panels(log)
+
+
+onerror:
+    merge_panels(log)

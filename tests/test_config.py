@@ -164,3 +164,28 @@ def test_the_command_line_describes_every_argument_and_its_exit_codes():
     bad = subprocess.run([*run, "compare-reference", "--reference", "r", "--mode", "bogus"], capture_output=True,
                          text=True)
     assert bad.returncode == 2 and "invalid choice: 'bogus'" in bad.stderr
+
+
+def test_a_panel_cut_of_the_config_runs_exactly_that_panels_runs_with_the_studys_settings():
+    """grid.panel_config: every panel's runs are its own warm-start runs and its env's baselines, each with the
+    settings the whole study gives it (so a panel's curves are the study's); check-config prints each panel's cost."""
+    from wsrl import settings
+
+    for name in ("config.yaml", "envs.yaml", "smoke.yaml"):
+        config = study_config.load([REPO / "config" / name])
+        panels = grid.panels(config)
+        assert len(panels) == len({(k.env, k.level, k.source) for k in grid.warmstart_runs(config)})
+        for panel in panels:
+            cut = grid.panel_config(config, panel)
+            mine = [k for k in grid.warmstart_runs(config) if (k.env, k.level, k.source) == (panel.env, panel.level,
+                                                                                              panel.source)]
+            assert grid.study_runs(cut) == mine + [k for k in grid.baseline_runs(config) if k.env == panel.env]
+            for key in mine:
+                assert settings.warmstart(cut, key) == settings.warmstart(config, key)
+        with pytest.raises(ValueError, match="not a panel"):
+            grid.panel_config(config, grid.Panel(panels[0].env, "123456", panels[0].source))
+    result = subprocess.run([sys.executable, "-m", "wsrl", "check-config", "--config", str(SMOKE_CONFIG)],
+                            capture_output=True, text=True, cwd=REPO)
+    smoke = study_config.load([SMOKE_CONFIG])
+    for panel in grid.panels(smoke):
+        assert f"panel {panel}: " in result.stdout and panel.files.table_one("md") in result.stdout

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -302,6 +303,83 @@ def test_one_env_summary_target(smoke_study, smoke_config):
     pd.testing.assert_frame_equal(summary.reset_index(drop=True), full[full["env"] == env].reset_index(drop=True))
 
 
+def _rows_of(table: pd.DataFrame, panel: grid.Panel) -> pd.DataFrame:
+    """The study-wide rows of one panel: its own and its env's from-scratch baselines'."""
+    env_col = "Env" if "Env" in table.columns else "env"
+    level_col, source_col = ("Expert", "Source") if "Env" in table.columns else ("expert_level", "source")
+    mine = (table[env_col] == panel.env) & (
+        ((table[level_col].astype(str) == panel.level) & (table[source_col] == panel.source))
+        | (table[source_col] == grid.NO_SOURCE))
+    return table[mine].reset_index(drop=True)
+
+
+def test_every_panel_has_its_own_results_equal_to_the_studys_rows(smoke_study, smoke_config):
+    from wsrl.across_envs import ACROSS
+
+    study_summary = pd.read_parquet(smoke_study / grid.SUMMARY)
+    study_findings = pd.read_parquet(smoke_study / grid.FINDINGS)
+    study_table = pd.read_csv(smoke_study / grid.TABLE_ONE.format(fmt="csv"), keep_default_na=False, na_values=[""])
+    panels = grid.panels(smoke_config)
+    assert len(panels) == 4
+    for panel in panels:
+        files = panel.files
+        summary = pd.read_parquet(smoke_study / files.summary)
+        assert _dtypes(summary) == SUMMARY_DTYPES
+        pd.testing.assert_frame_equal(summary, _rows_of(study_summary, panel))
+        mine = study_findings[(study_findings["env"] == panel.env) & (study_findings["expert_level"] == panel.level)
+                              & (study_findings["source"] == panel.source)].reset_index(drop=True)
+        found = pd.read_parquet(smoke_study / files.findings)
+        assert len(found) and not (found["env"] == ACROSS).any()  # a panel alone makes no across-envs line
+        pd.testing.assert_frame_equal(found, mine)
+        table = pd.read_csv(smoke_study / files.table_one("csv"), keep_default_na=False, na_values=[""])
+        pd.testing.assert_frame_equal(table, _rows_of(study_table, panel), check_dtype=False)
+        names = grid.figure_names(grid.panel_config(smoke_config, panel))
+        assert "fig12_pareto" in names and "fig2_expert_levels" not in names  # one level per panel
+        for name in names:
+            with Image.open(smoke_study / files.figure(name)) as image:
+                assert image.format == "PNG"
+                image.load()
+        assert "fig1_warmstart_variants" in names or panel.env != "HalfCheetah-v5"
+    assert not (smoke_study / grid.PARTIAL_DIR).exists(), "the complete study leaves no partial merge behind"
+
+
+def test_a_panel_target_plans_only_that_panels_jobs(tmp_path, smoke_config):
+    panel = grid.panels(smoke_config)[2]  # FetchPush: a scripted expert, no other env's runs needed
+    result = snakemake(tmp_path, panel.files.table_one("md"), "-n", "--configfile", str(SMOKE_CONFIG))
+    stats = result.stdout.split("Job stats:")[1].split("\n\n")[0]
+    planned = {line.split()[0] for line in stats.splitlines()[3:] if line.strip()}
+    assert "panel_FetchPush_v4_scripted_bc" in planned and "warmstart" in planned
+    assert not planned & {"aggregate", "findings", "paper_comparison", "plot", "diagnostics_tables"}, stats
+    for other in smoke_config["envs"]:
+        assert other == panel.env or other not in result.stdout, f"{other}'s jobs planned for {panel}"
+    assert "    input: " + ", ".join(key.curve for key in grid.study_runs(grid.panel_config(smoke_config, panel))) \
+        in result.stdout
+
+
+def test_keep_going_past_a_failed_run_gives_every_other_panel_and_says_which_is_missing(smoke_study, smoke_config,
+                                                                                       tmp_path):
+    workdir = study_copy(smoke_study, tmp_path / "study", "runs")
+    panels = grid.panels(smoke_config)
+    panels = [panels[2], panels[3], *panels[:2]]  # the two small panels built, the first of them broken
+    broken = grid.study_runs(grid.panel_config(smoke_config, panels[0]))[0]
+    (workdir / broken.curve).write_bytes(b"not a parquet file")  # its panel's job fails, naming the file
+    rules = ["panel_" + "_".join(re.sub(r"\W", "_", part) for part in (p.env, p.level, p.source)) for p in panels]
+    # only the panel rules: the copy's links are newer than the study's outputs, which would rerun its stages
+    result = snakemake(workdir, *[p.files.table_one("md") for p in panels[:2]], "-j2", "--keep-going",
+                       "--allowed-rules", *rules, "--configfile", str(SMOKE_CONFIG), check=False)
+    assert result.returncode != 0
+    log = workdir / f"{grid.LOGS}/panel/{panels[0].env}/{panels[0].level}/{panels[0].source}.log"
+    assert broken.curve in log.read_text()
+    assert not (workdir / panels[0].files.table_one("md")).exists()
+    assert (workdir / panels[1].files.table_one("md")).is_file()  # built although the other panel failed
+    index = (workdir / grid.PARTIAL_DIR / "index.md").read_text()
+    assert f"1 of {len(panels)} panels built" in index
+    row = next(line for line in index.splitlines() if line.startswith(f"| {panels[0]} |"))
+    assert "**missing**: its runs exist, its results are not built" in row and "panel/" in row
+    assert f"| a | {panels[1].env} | {panels[1].level} | {panels[1].source} |" in index  # the built panel's verdict
+    assert f"| a | {panels[0].env} | {panels[0].level} |" not in index
+
+
 # --- stage 6: plot --------------------------------------------------------------------------------------
 def test_figures_are_decodable_pngs(smoke_study, smoke_config):
     paths = grid.figure_paths(smoke_config)
@@ -487,10 +565,18 @@ def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, tmp_
     with zipfile.ZipFile(report) as archive:
         names = archive.namelist()
         html = archive.read(next(n for n in names if n.endswith("report.html"))).decode()
-    expected = [*grid.figure_paths(smoke_config), *grid.diagnostic_figure_paths(smoke_config),
-                grid.TABLE_ONE.format(fmt="csv"), grid.FINDINGS_MD, grid.PAPER_COMPARISON_MD]
+    # the headline pages as HTML, which the report shows inline (it shows Markdown and CSV only as a download)
+    pages = [grid.html_twin(grid.FINDINGS_MD), grid.html_twin(grid.PAPER_COMPARISON_MD),
+             grid.html_twin(grid.TABLE_ONE.format(fmt="md"))]
+    expected = [*grid.figure_paths(smoke_config), *grid.diagnostic_figure_paths(smoke_config), *pages]
     found = Counter(Path(name).name for name in names)  # the report keeps each file under a hashed folder
     assert not Counter(Path(path).name for path in expected) - found
+    for page in pages:
+        with zipfile.ZipFile(report) as archive:
+            text = archive.read(next(n for n in names if n.endswith(Path(page).name))).decode()
+        assert text.startswith("<!DOCTYPE html>") and "<table>" in text and "<td>" in text, page
+    findings_page = (smoke_study / pages[0]).read_text()
+    assert "<strong>supported</strong>" in findings_page or "<strong>inconclusive</strong>" in findings_page
     for env in smoke_config["diagnostics"]["envs"]:
         assert env in html  # the diagnostics figures are grouped by env
 

@@ -37,6 +37,10 @@ STAGES = {
                   "wsrl.stages.warmstart:warmstart"),
     "aggregate": ("all runs -> results/{curves,summary,run_metrics,comparisons}.parquet (--env: results/envs/<env>/)",
                   ("env?",), "wsrl.stages.aggregate:run"),
+    "panel": ("one panel's results (aggregates, findings, paper comparison, figures, Table I) from its runs alone "
+              "-> results/panels/<env>/<level>/<source>/", ("env", "level", "source"), "wsrl.stages.panel:run"),
+    "merge-panels": ("while the study is incomplete: every panel's state and the built panels' verdicts and Table I "
+                     "-> results/partial/index.md", (), "wsrl.stages.panel:merge_stage"),
     "findings": ("the paper's claims, computed -> results/findings.{md,parquet}", (), "wsrl.stages.findings:run"),
     "paper-comparison": ("the paper's Table I beside the study's -> results/paper_comparison.{md,parquet}", (),
                          "wsrl.stages.paper_comparison:run"),
@@ -70,6 +74,10 @@ def check_config(config: dict) -> None:
 
     print(f"cost model (README \"Runtimes\"): ~{number(sum(hours.values()))} core-hours: "
           + ", ".join(f"{rule} {number(h)}" for rule, h in hours.items()))
+    for panel in grid.panels(config):  # what one panel's target builds: its expert, its env's baselines, its runs
+        cut = grid.panel_config(config, panel)
+        print(f"  panel {panel}: {len(grid.warmstart_runs(cut))} runs, ~{number(sum(study_core_hours(cut).values()))} "
+              f"core-hours alone: snakemake -j2 {panel.files.table_one('md')}")
 
 
 def check_arguments(config: dict, stage: str, args: argparse.Namespace) -> None:

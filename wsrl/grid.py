@@ -59,6 +59,8 @@ ENV_CURVES, ENV_SUMMARY, ENV_RUN_METRICS, ENV_COMPARISONS = _files(
 FIGURE = FIGURES_DIR + "/{name}.png"
 TABLE_FORMATS = ("md", "tex", "csv")
 TABLE_ONE = TABLES_DIR + "/table1.{fmt}"
+PANEL_DIR = "results/panels/{env}/{level}/{source}"  # one panel's results, laid out like results/ (ResultFiles)
+PARTIAL_DIR = "results/partial"  # the built panels merged while the study is incomplete (wsrl.stages.panel)
 DIAGNOSTICS_TABLE, DIAGNOSTIC_FIGURES_DIR, FIG7 = _files(
     DIAGNOSTICS_DIR, "{table}.parquet", "{env}/{level}/{source}", "{env}/{source}/fig7_action_gradient_norm.png")
 DIAGNOSTIC_FIGURE = DIAGNOSTIC_FIGURES_DIR + "/{name}.png"
@@ -66,6 +68,49 @@ DIAGNOSTIC_FIGURE = DIAGNOSTIC_FIGURES_DIR + "/{name}.png"
 # The diagnostics' tables (their schemas are in wsrl.tables) and per-level figures.
 DIAGNOSTIC_TABLES = tuple(tables.DIAGNOSTICS)
 LEVEL_FIGURES = ("fig4_q_behaviour_vs_random", "fig5_q_pca", "fig6_q_percentiles", "fig9_frozen_q")
+
+
+@dataclass(frozen=True)
+class ResultFiles:
+    """Where the results of the whole study (`results/`) or of one panel (PANEL_DIR) are: the same layout."""
+
+    directory: str
+
+    def file(self, name: str) -> str:
+        return f"{self.directory}/{name}"
+
+    @property
+    def aggregates(self) -> list[str]:  # curves, summary, run_metrics, comparisons
+        return [self.file(f"{name}.parquet") for name in AGGREGATES]
+
+    curves = property(lambda self: self.file("curves.parquet"))
+    summary = property(lambda self: self.file("summary.parquet"))
+    findings_md = property(lambda self: self.file("findings.md"))
+    findings = property(lambda self: self.file("findings.parquet"))
+    paper_comparison_md = property(lambda self: self.file("paper_comparison.md"))
+    paper_comparison = property(lambda self: self.file("paper_comparison.parquet"))
+    figures_dir = property(lambda self: self.file("figures"))
+    tables_dir = property(lambda self: self.file("tables"))
+
+    @property
+    def pages(self) -> list[str]:
+        """The Markdown pages and their HTML twins (what the Snakemake report shows inline)."""
+        return [self.findings_md, html_twin(self.findings_md), self.paper_comparison_md,
+                html_twin(self.paper_comparison_md), html_twin(self.table_one("md"))]
+
+    def figure(self, name: str) -> str:
+        return f"{self.figures_dir}/{name}.png"
+
+    def table_one(self, fmt: str) -> str:
+        return f"{self.tables_dir}/table1.{fmt}"
+
+
+STUDY_RESULTS = ResultFiles(RESULTS_DIR)
+
+
+def html_twin(markdown_path: str) -> str:
+    """The HTML page written beside a Markdown page (wsrl.io.save_markdown)."""
+    return markdown_path[: -len(".md")] + ".html"
 
 
 def recorded_config(directory: str) -> str:
@@ -348,6 +393,59 @@ def study_runs(config: dict, env: str | None = None) -> list[RunKey]:
     return [key for key in runs if env is None or key.env == env]
 
 
+# --- panels ---------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Panel:
+    """One env x expert level x behavioural source: the unit of the paper's figures, Table I's blocks and the
+    claims' verdicts. Its results are built as soon as its own runs exist (README "Results per panel")."""
+
+    env: str
+    level: str
+    source: str
+
+    @property
+    def files(self) -> ResultFiles:
+        return ResultFiles(PANEL_DIR.format(env=self.env, level=self.level, source=self.source))
+
+    def __str__(self) -> str:
+        return f"{self.env}, expert {self.level}, {self.source}"
+
+
+def panels(config: dict) -> list[Panel]:
+    """Every panel of the study, in config order."""
+    return list(dict.fromkeys(Panel(key.env, key.level, key.source) for key in warmstart_runs(config)))
+
+
+def panel_config(config: dict, panel: Panel) -> dict:
+    """The study's config cut to one panel: its env with only that level and source (and the env's diagnostics
+    at that level), every other setting the study's, so every grid question asked of it answers for the panel."""
+    import copy
+
+    if panel not in panels(config):
+        raise ValueError(f"{panel} is not a panel of this config (its panels: {', '.join(map(str, panels(config)))})")
+    cut = copy.deepcopy(config)
+    entry = cut["envs"][panel.env]
+    cut["envs"] = {panel.env: entry}
+    entry["sources"] = [panel.source]
+    if panel.source in INTERNAL_SOURCES and has_td3_expert(config, panel.env):
+        entry["expert"]["levels"] = [level_value(config, panel.env, panel.level)]
+    cut["diagnostics"]["envs"] = [env for env in config["diagnostics"]["envs"] if env == panel.env]
+    return cut
+
+
+def panel_outputs(config: dict, panel: Panel) -> list[str]:
+    """What the `panel` stage writes: the panel's aggregates, findings, paper comparison, figures and Table I."""
+    files, cut = panel.files, panel_config(config, panel)
+    return [*files.aggregates, *files.pages, files.findings, files.paper_comparison,
+            *[files.figure(name) for name in figure_names(cut)], *[files.table_one(fmt) for fmt in TABLE_FORMATS]]
+
+
+def panel_targets(config: dict, panel: Panel) -> list[str]:
+    """Everything of one panel: its results and its diagnostics' figures (Figs 4, 5, 6, 9)."""
+    return panel_outputs(config, panel) + [path for path in diagnostic_figure_paths(panel_config(config, panel))
+                                           if "fig7" not in path]  # Fig 7 compares the levels: study-wide
+
+
 def pretrain_id(method: str, alpha_tag: str) -> str | None:
     """Identity of a run's collection + critic-only phases.
 
@@ -488,5 +586,7 @@ def run_checkpoint_paths(config: dict) -> list[str]:
 def all_targets(config: dict) -> list[str]:
     """What `snakemake` builds by default: every table, figure and finding of the study."""
     diagnostics = diagnostics_result_paths() if diagnosed_runs(config) else []  # `diagnostics: {envs: []}`
-    return [*aggregate_paths(), FINDINGS_MD, FINDINGS, PAPER_COMPARISON_MD, PAPER_COMPARISON, *figure_paths(config),
-            *table_paths(), *diagnostic_figure_paths(config), *diagnostics, *run_checkpoint_paths(config)]
+    every_panel = [path for panel in panels(config) for path in panel_outputs(config, panel)]
+    return [*every_panel, *aggregate_paths(), *STUDY_RESULTS.pages, FINDINGS, PAPER_COMPARISON,
+            *figure_paths(config), *table_paths(), *diagnostic_figure_paths(config), *diagnostics,
+            *run_checkpoint_paths(config)]

@@ -317,3 +317,28 @@ def save_yaml(obj: Any, path: str | os.PathLike) -> None:
 def save_text(text: str, path: str | os.PathLike) -> None:
     with writing(path) as tmp:
         tmp.write_text(text)
+
+
+HTML_PAGE = """<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{title}</title>
+<style>body{{font-family:sans-serif;font-size:13px;margin:1em;line-height:1.4}}
+table{{border-collapse:collapse;margin:0.8em 0}}th,td{{border:1px solid #ccc;padding:2px 6px;text-align:left}}
+th{{background:#f0f0f0}}code{{background:#f4f4f4}}</style></head>
+<body>
+{body}</body></html>
+"""
+
+
+def markdown_html(text: str, title: str) -> str:
+    """A Markdown page (with tables) as a standalone HTML page: what the Snakemake report shows inline."""
+    import html
+
+    from markdown_it import MarkdownIt
+
+    return HTML_PAGE.format(title=html.escape(title), body=MarkdownIt("commonmark").enable("table").render(text))
+
+
+def save_markdown(text: str, path: str | os.PathLike, title: str) -> None:
+    """`text` as `path` (.md) and beside it as HTML (.html, the same name)."""
+    save_text(text, path)
+    save_text(markdown_html(text, title), Path(path).with_suffix(".html"))

@@ -1,4 +1,6 @@
-# Tables and figures.
+# Tables and figures: per panel, and of the whole study.
+
+import re
 
 
 rule aggregate:
@@ -40,13 +42,41 @@ rule aggregate_env:
         "python -m wsrl aggregate --env {wildcards.env} > {log} 2>&1"
 
 
+# One rule per panel (its figures depend on the methods it runs): `snakemake -j2
+# results/panels/<env>/<level>/<source>/tables/table1.md` builds one panel from its own runs (README
+# "Results per panel"); `snakemake --keep-going` builds every panel it can.
+for PANEL in grid.panels(STUDY):
+    rule:
+        name:
+            "panel_" + "_".join(re.sub(r"\W", "_", part) for part in (PANEL.env, PANEL.level, PANEL.source))
+        input:
+            [key.curve for key in grid.study_runs(grid.panel_config(STUDY, PANEL))],
+            [run.table(name) for run in grid.diagnosed_runs(grid.panel_config(STUDY, PANEL))
+             for name in ["q_percentiles"]],
+        output:
+            grid.panel_outputs(STUDY, PANEL),
+            config=grid.recorded_config(PANEL.files.directory),
+        params:
+            settings=settings.aggregate(STUDY),
+            env=PANEL.env,  # the shell command is formatted when the job runs, after the loop: from params
+            level=PANEL.level,
+            source=PANEL.source,
+        log:
+            log_file(f"panel/{PANEL.env}/{PANEL.level}/{PANEL.source}"),
+        resources:
+            **job_resources("panel"),
+        shell:
+            "python -m wsrl panel --env {params.env} --level {params.level} --source {params.source} > {log} 2>&1"
+
+
 rule findings:
     """The paper's claims, computed: results/findings.md and results/findings.parquet."""
     input:
         grid.CURVES,
         grid.DIAGNOSTICS_TABLE.format(table="q_percentiles") if grid.diagnosed_runs(STUDY) else [],
     output:
-        md=reported(grid.FINDINGS_MD, "findings", "Findings"),
+        md=grid.FINDINGS_MD,
+        html=reported(grid.html_twin(grid.FINDINGS_MD), "findings", "Findings"),
         table=grid.FINDINGS,
         config=grid.FINDINGS_CONFIG,
     params:
@@ -64,7 +94,8 @@ rule paper_comparison:
     input:
         grid.SUMMARY,
     output:
-        md=reported(grid.PAPER_COMPARISON_MD, "paper_comparison", "Findings"),
+        md=grid.PAPER_COMPARISON_MD,
+        html=reported(grid.html_twin(grid.PAPER_COMPARISON_MD), "paper_comparison", "Findings"),
         table=grid.PAPER_COMPARISON,
         config=grid.PAPER_COMPARISON_CONFIG,
     params:
@@ -86,7 +117,8 @@ rule plot:
         settings=settings.plot(STUDY),
     output:
         [reported(grid.FIGURE.format(name=name), name, "Figures (every env)") for name in grid.figure_names(STUDY)],
-        [reported(path, "table1", "Table I") if path.endswith(".csv") else path for path in grid.table_paths()],
+        grid.table_paths(),
+        reported(grid.html_twin(grid.TABLE_ONE.format(fmt="md")), "table1", "Table I"),
         config=grid.recorded_config(grid.FIGURES_DIR),
     log:
         log_file("plot/all"),

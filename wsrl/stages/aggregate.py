@@ -56,10 +56,8 @@ def check_settings(key: grid.RunKey, config: dict) -> None:
     made_with_other_settings(key.curve, grid.recorded_config(key.directory), expected, "run curve", rule)
 
 
-def run(config: dict, env: str | None = None) -> None:
-    if env is not None and env not in config["envs"]:
-        raise StageError(f"--env {env} is not in config.envs ({', '.join(config['envs'])})")
-    keys = grid.study_runs(config, env)
+def tables(config: dict, keys: list[grid.RunKey]) -> tuple[pd.DataFrame, ...]:
+    """The runs' curves, checked, and the tables made from them: (curves, summary, run_metrics, comparisons)."""
     if len(set(keys)) != len(keys):
         raise StageError("the study lists a run twice; two configured values share a path")
     for key in keys:
@@ -75,10 +73,25 @@ def run(config: dict, env: str | None = None) -> None:
     censored = phases["total_steps"] - grid.policy_start(config, grid.REFERENCE_METHOD) + config["evaluation"][
         "every_steps"]
     comparisons = compare(runs, grid.REFERENCE_METHOD, censored, intervals)
-    for table, path in zip((curves, summary, runs, comparisons), grid.aggregate_paths(env)):
+    return curves, summary, runs, comparisons
+
+
+def write(config: dict, keys: list[grid.RunKey], paths: list[str]) -> tuple[pd.DataFrame, ...]:
+    """Aggregate `keys` into `paths` (curves, summary, run_metrics, comparisons); the tables are returned."""
+    made = tables(config, keys)
+    for table, path in zip(made, paths):
         save_parquet(table, path)
-    record_config(grid.RESULTS_DIR if env is None else grid.ENV_RESULTS_DIR.format(env=env), "aggregate",
-                  {"runs": len(frames), "env": env}, config)
+    curves, summary, _, comparisons = made
     diverged = int(summary["n_diverged"].sum())
-    print(f"aggregated {len(frames)} runs ({diverged} diverged): {len(curves)} evaluations, "
+    print(f"aggregated {len(keys)} runs ({diverged} diverged): {len(curves)} evaluations, "
           f"{len(summary)} summary rows, {len(comparisons)} comparisons", flush=True)
+    return made
+
+
+def run(config: dict, env: str | None = None) -> None:
+    if env is not None and env not in config["envs"]:
+        raise StageError(f"--env {env} is not in config.envs ({', '.join(config['envs'])})")
+    keys = grid.study_runs(config, env)
+    write(config, keys, grid.aggregate_paths(env))
+    record_config(grid.RESULTS_DIR if env is None else grid.ENV_RESULTS_DIR.format(env=env), "aggregate",
+                  {"runs": len(keys), "env": env}, config)

@@ -183,6 +183,12 @@ def run(config: dict, env_id: str, level: str, source: str, seed: int) -> None:
           f"π_U {updated_return:.1f}", flush=True)
 
 
+def diagnosed_table(runs: list[grid.DiagnosedRun], name: str) -> pd.DataFrame:
+    """One diagnostics table of the diagnosed `runs`, concatenated."""
+    frames = [load_parquet(run.table(name), what=f"diagnostics table {name}") for run in runs]
+    return typed_frame(pd.concat(frames, ignore_index=True), DIAGNOSTICS[name])
+
+
 def collect(config: dict) -> None:
     """Concatenate every diagnosed run's tables into results/diagnostics/<table>.parquet."""
     runs = sorted(grid.diagnosed_runs(config), key=lambda r: (r.env, r.level, r.source, r.seed))  # in no config order
@@ -190,8 +196,6 @@ def collect(config: dict) -> None:
         raise StageError("no run to diagnose: config.diagnostics.envs (or .seeds) is empty, so there are no "
                          "diagnostics tables to collect; list an env with a TD3 expert and ws_td3 in "
                          "config.diagnostics.envs, or leave this rule out of the target")
-    for name, schema in DIAGNOSTICS.items():
-        frames = [load_parquet(run.table(name), what=f"diagnostics table {name}") for run in runs]
-        save_parquet(typed_frame(pd.concat(frames, ignore_index=True), schema),
-                     grid.DIAGNOSTICS_TABLE.format(table=name))
+    for name in DIAGNOSTICS:
+        save_parquet(diagnosed_table(runs, name), grid.DIAGNOSTICS_TABLE.format(table=name))
     record_config(grid.DIAGNOSTICS_DIR, "diagnostics", {"runs": len(runs)}, config)

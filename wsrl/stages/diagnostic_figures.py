@@ -13,7 +13,7 @@ import pandas as pd
 import seaborn as sns
 
 from wsrl import grid
-from wsrl.figures import STEPS, save_figure
+from wsrl.figures import AXIS_LABELS, LEGEND_TITLES, STEPS, band, save_figure
 from wsrl.io import load_parquet
 from wsrl.loop import CRITIC_ONLY
 from wsrl.tables import CRITICS, FROZEN_SETS
@@ -72,8 +72,11 @@ def figures(config: dict, env_id: str, level: str, source: str) -> None:
             ax.bar(h["bin_left"], h["count"], width=h["bin_right"] - h["bin_left"], align="edge", color="0.6")
             ax.axvline(float(h["q_behaviour"].iloc[0]), color="red", lw=1.5)
             ax.set_title(f"{critic} state {state}: {float(h['percentile'].iloc[0]):.0f}th pct", size=8)
+            ax.set_xlabel("Q1(s, a_β + ε)", size=7)
+            if col:
+                ax.set_ylabel("count", size=7)
         mean = every_seed.loc[every_seed["critic"] == critic, "percentile"].mean()
-        axes[row, 0].set_ylabel(f"{critic}\nmean percentile {mean:.1f}", size=8)
+        axes[row, 0].set_ylabel(f"{critic}, mean percentile {mean:.1f}\ncount", size=8)
     fig.suptitle(f"Histograms of Q(s, a_β + ε) with Q(s, a_β) in red (Fig 6) — {where}; mean percentile over "
                  f"{every_seed['state'].nunique()} states × {every_seed['seed'].nunique()} seeds", size=9)
     fig.tight_layout()
@@ -85,6 +88,8 @@ def figures(config: dict, env_id: str, level: str, source: str) -> None:
         h = frozen[frozen["set"] == label]
         ax.bar(h["bin_left"], h["count"], width=h["bin_right"] - h["bin_left"], align="edge", color="tab:purple")
         ax.set_title(f"Q_NL{label}", size=9)
+    for ax in axes[:, 0]:
+        ax.set_ylabel("count")
     for ax in axes[1]:
         ax.set_xlabel("frozen Q_NL")
     fig.suptitle(f"Frozen Q_NL after one epoch of policy updates to π_U (Fig 9) — {where}", size=10)
@@ -97,17 +102,22 @@ def figure7(config: dict, env_id: str, source: str) -> None:
     norms = norms[norms["phase"] == CRITIC_ONLY]
     curves = pd.concat([load_parquet(run.reference_run.curve, what="run curve")
                         for run in grid.diagnosed_runs(config, env=env_id, source=source)], ignore_index=True)
+    stats = config["statistics"]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    sns.lineplot(data=norms, x="step", y="q_action_grad_norm", hue="expert_level", estimator="median",
-                 errorbar=("pi", 50), ax=axes[0])
-    axes[0].set_title("‖∇_a Q1(s, π(s))‖ during the critic-only phase", size=9)
-    sns.lineplot(data=curves, x="step", y="return_mean", hue="expert_level", estimator="median",
-                 errorbar=("pi", 50), ax=axes[1])
-    phases = config["phases"]
-    axes[1].axvline(phases["collection_steps"] + phases["critic_only_steps"], color="0.5", ls="--", lw=1)
-    axes[1].set_title("WS-TD3 evaluation return (policy updates from the dashed line)", size=9)
-    for ax in axes:
+    # the same band as every learning curve: the mean over seeds with the configured interval
+    for ax, data, y in ((axes[0], norms, "q_action_grad_norm"), (axes[1], curves, "return_mean")):
+        sns.lineplot(data=data, x="step", y=y, hue="expert_level", estimator="mean", errorbar=band(stats),
+                     n_boot=stats["resamples"], seed=stats["seed"], ax=ax)
+        ax.set_xlabel(AXIS_LABELS["step"])
+        ax.set_ylabel(AXIS_LABELS[y])
         ax.xaxis.set_major_formatter(STEPS)
+        if ax.get_legend() is not None:
+            ax.get_legend().set_title(LEGEND_TITLES["expert_level"])
+    axes[0].set_title("‖∇ₐ Q1(s, π(s))‖ during the critic-only phase", size=9)
+    phases = config["phases"]
+    axes[1].axvline(phases["collection_steps"], color="0.5", ls=":", lw=1)
+    axes[1].axvline(phases["collection_steps"] + phases["critic_only_steps"], color="0.5", ls="--", lw=1)
+    axes[1].set_title("WS-TD3 evaluation return (critic-only from the dotted line, policy from the dashed)", size=9)
     fig.suptitle(f"Action-gradient norm and degradation by expert level (Fig 7) — {env_id}, {source}; "
-                 f"median and IQR over seeds", size=10)
+                 f"mean over seeds, {stats['confidence']:.0%} {stats['method']} band", size=10)
     save_figure(fig, grid.FIG7.format(env=env_id, source=source))

@@ -22,7 +22,7 @@ import pandas as pd
 from wsrl import grid
 from wsrl.across_envs import ACROSS, across_envs_findings
 from wsrl.claims import CLAIMS, Finding, Group, Thresholds, panel_findings
-from wsrl.io import load_parquet, save_parquet, save_text
+from wsrl.io import load_parquet, save_markdown, save_parquet
 from wsrl.metrics import GroupCurves
 from wsrl.stages.common import StageError, record_config
 from wsrl.statistics import Intervals
@@ -186,15 +186,20 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
         lines += [f"**precision: {config['precision']}.** The warm-start runs' policy phase ran its matrix products "
                   f"in {config['precision']}, which is not measured equivalent to fp32 (README \"Benchmarks\"): "
                   "these verdicts are this precision's, not tests of the paper's claims.", ""]
-    lines += ["**Across envs** (the rows whose env is \"across envs\", first in each table): claims a, c, f, h and "
-              "i over every panel at once, as the field reports few-seed results (Agarwal et al. 2021): each run's "
-              "max drop, max and final performance as a fraction of |R_0|, its panel's start; the interquartile "
-              "mean (IQM) over every seed pair of the panels (a drop: over the panels' mean-curve drops), its interval "
-              "and test from the runs resampled or left out within each panel (student_t: the stratified jackknife's "
-              "t; bootstrap methods: the stratified bootstrap); the probability of improvement beside the paired "
-              "lines (wsrl/across_envs.py). Their null and power are measured like the panels' (README "
-              "\"Statistics\").",
-              "", "## The claims", ""]
+    if not (table["env"] == ACROSS).any():
+        lines += ["**Across envs**: no line here (they need two panels or more; a panel's own findings have none: "
+                  "the study's results/findings.md has them).", "", "## The claims", ""]
+    else:
+        lines += ["**Across envs** (the rows whose env is \"across envs\", first in each table): claims a, c, f, h and "
+                  "i over every panel at once, as the field reports few-seed results (Agarwal et al. 2021): each run's "
+                  "max drop, max and final performance as a fraction of |R_0|, its panel's start; the interquartile "
+                  "mean (IQM) over every seed pair of the panels (a drop: over the panels' mean-curve drops), its "
+                  "interval and test from the runs resampled or left out within each panel (student_t: the stratified "
+                  "jackknife's t; bootstrap methods: the stratified bootstrap); the probability of improvement beside "
+                  "the paired "
+                  "lines (wsrl/across_envs.py). Their null and power are measured like the panels' (README "
+                  "\"Statistics\").",
+                  "", "## The claims", ""]
     for claim_id, claim in CLAIMS.items():
         lines.append(f"* **{claim_id}: {claim.statement}.** Paper: {claim.quote}. Rule: {claim.rule.format(**values)}.")
     claims, evidence = table[table["scope"] == "claim"], table[table["scope"] != "claim"]
@@ -224,13 +229,19 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def write(config: dict, curves: pd.DataFrame, percentiles: pd.DataFrame | None,
+          files: grid.ResultFiles = grid.STUDY_RESULTS) -> pd.DataFrame:
+    table = findings(config, curves, percentiles)
+    save_parquet(table, files.findings)
+    save_markdown(markdown(table, config), files.findings_md, "The paper's claims, computed")
+    counts = table["verdict"].value_counts().to_dict()
+    print(f"{len(table)} findings: {counts}", flush=True)
+    return table
+
+
 def run(config: dict) -> None:
     curves = load_parquet(grid.CURVES, what="curves table")
     percentiles = (load_parquet(grid.DIAGNOSTICS_TABLE.format(table="q_percentiles"), what="diagnostics table")
                    if grid.diagnosed_runs(config) else None)
-    table = findings(config, curves, percentiles)
-    save_parquet(table, grid.FINDINGS)
-    save_text(markdown(table, config), grid.FINDINGS_MD)
+    write(config, curves, percentiles)
     record_config(grid.RESULTS_DIR, "findings", {}, config, name=Path(grid.FINDINGS_CONFIG).name)
-    counts = table["verdict"].value_counts().to_dict()
-    print(f"{len(table)} findings: {counts}", flush=True)

@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from wsrl import grid
-from wsrl.io import load_parquet, save_parquet, save_text
+from wsrl.io import load_parquet, save_markdown, save_parquet
 from wsrl.stages.common import record_config
 from wsrl.tables import PAPER_COMPARISON, typed_frame
 
@@ -82,13 +82,18 @@ def markdown(table: pd.DataFrame, confidence: float, method: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(config: dict) -> None:
-    summary = load_parquet(grid.SUMMARY, what="summary table")
+def write(config: dict, summary: pd.DataFrame, files: grid.ResultFiles = grid.STUDY_RESULTS) -> pd.DataFrame:
     table = comparison(summary, paper_table(), config["phases"]["total_steps"])
-    save_parquet(table, grid.PAPER_COMPARISON)
+    save_parquet(table, files.paper_comparison)
     s = config["statistics"]
-    save_text(markdown(table, s["confidence"], s["method"]), grid.PAPER_COMPARISON_MD)
-    record_config(grid.RESULTS_DIR, "paper_comparison", {"rows": len(table)}, config,
-                  name=Path(grid.PAPER_COMPARISON_CONFIG).name)
+    save_markdown(markdown(table, s["confidence"], s["method"]), files.paper_comparison_md,
+                  "The paper's Table I beside the study's")
     print(f"{len(table)} values of the paper's Table I beside the study's "
           f"({int(table['paper_in_interval'].sum())} within the study's interval)", flush=True)
+    return table
+
+
+def run(config: dict) -> None:
+    table = write(config, load_parquet(grid.SUMMARY, what="summary table"))
+    record_config(grid.RESULTS_DIR, "paper_comparison", {"rows": len(table)}, config,
+                  name=Path(grid.PAPER_COMPARISON_CONFIG).name)

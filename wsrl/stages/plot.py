@@ -21,11 +21,11 @@ import seaborn as sns
 
 from wsrl import grid, methods
 from wsrl.claims import off_the_front
-from wsrl.figures import STEPS, save_figure
-from wsrl.io import load_parquet, save_text, writing
+from wsrl.figures import (AXIS_LABELS, LEGEND_TITLES, STEPS, band, label_palette, method_colour, method_marker,
+                          save_figure)
+from wsrl.io import load_parquet, save_markdown, save_text, writing
 from wsrl.metrics import pareto_front
 from wsrl.stages.common import record_config
-from wsrl.statistics import STUDENT_T, mean_interval
 
 SCRATCH = grid.scratch_methods()  # the from-scratch baselines (td3, ddpg, sac): lines, not warm-start points
 SCRATCH_STYLES = {"td3": ":", "ddpg": "--", "sac": "-."}  # Fig 12's line of each (another base's: solid)
@@ -81,13 +81,6 @@ def common_steps(curves: pd.DataFrame) -> pd.DataFrame:
     return curves[present == seeds]
 
 
-def band(stats: dict):
-    """seaborn's errorbar for the mean at each step: the configured interval method's."""
-    if stats["method"] == STUDENT_T:
-        return lambda values: mean_interval(values, stats["confidence"])
-    return ("ci", 100 * stats["confidence"])  # seaborn's percentile bootstrap
-
-
 def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: str, path: Path, stats: dict,
                     by_level: bool = False) -> None:
     data = _with_labels(common_steps(curves[curves["method"].isin(methods)]))
@@ -95,18 +88,33 @@ def learning_curves(curves: pd.DataFrame, methods: list[str], hue: str, title: s
     runs, td3 = data[~scratch], data[scratch]
     if by_level:  # one panel per env x source, expert level as hue
         data = runs.assign(panel=runs["env"] + " | " + runs["source"])
+        palette = None
     else:
         data = _panels(runs, td3)
-    grid_ = sns.relplot(data=data, x="step", y="return_mean", hue=hue, col="panel", kind="line",
+        palette = label_palette(list(zip(data["label"], data["method"], data["alpha"])))
+    # Fetch is measured by its success rate (the paper's measure there), every other env by its return
+    measured = data.groupby("panel")["success_rate"].apply(lambda rate: bool(rate.notna().all())).to_dict()
+    data = data.assign(value=np.where(data["panel"].map(measured), data["success_rate"], data["return_mean"]))
+    grid_ = sns.relplot(data=data, x="step", y="value", hue=hue, col="panel", kind="line", palette=palette,
                         estimator="mean", errorbar=band(stats), n_boot=stats["resamples"],
                         seed=stats["seed"], col_wrap=min(3, data["panel"].nunique()),
                         height=3.2, aspect=1.35, facet_kws={"sharey": False, "sharex": False})
     grid_.set_titles("{col_name}", size=8)
-    grid_.set_axis_labels("environment steps", "evaluation return")
-    for ax in grid_.axes.flat:
+    if grid_.legend is not None:
+        grid_.legend.set_title(LEGEND_TITLES.get(hue, hue))
+    for panel, ax in grid_.axes_dict.items():
         ax.xaxis.set_major_formatter(STEPS)
-    grid_.figure.suptitle(f"{title} — mean over seeds, {stats['confidence']:.0%} {stats['method']} band", y=1.02,
-                          size=10)
+        ax.set_xlabel(AXIS_LABELS["step"])
+        ax.set_ylabel(AXIS_LABELS["success_rate" if measured[panel] else "return_mean"])
+        if measured[panel]:
+            ax.set_ylim(-0.05, 1.05)  # a rate: its band cut at what a rate can be
+        # the phases of the warm-start runs: the degradation starts with the policy updates
+        for step, name in ((stats["critic_only_start"], "critic-only"), (stats["policy_start"], "policy")):
+            ax.axvline(step, color="0.45", ls="--", lw=0.8, zorder=0)
+            ax.text(step, 1.0, f" {name}", transform=ax.get_xaxis_transform(), fontsize=6, color="0.35",
+                    va="top", ha="left")
+    grid_.figure.suptitle(f"{title} — mean over seeds, {stats['confidence']:.0%} {stats['method']} band; dashed: "
+                          "collection → critic-only → policy phases", y=1.02, size=10)
     save_figure(grid_.figure, path)
 
 
@@ -125,8 +133,8 @@ def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
     rows = math.ceil(len(panels) / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
     names = sorted(runs["method"].unique())
-    palette = dict(zip(names, sns.color_palette("tab10" if len(names) <= 10 else "tab20", len(names))))
-    markers = dict(zip(names, "osD^vPX*<>hp" * 2))  # shape as well as colour: many methods share a panel
+    palette = {name: method_colour(name) for name in names}  # the same colour and marker as in every figure
+    markers = {name: method_marker(name) for name in names}
     for ax, panel in zip(axes.flat, panels):
         points = runs[runs["panel"] == panel].reset_index(drop=True)
         # A group with a diverged run is summarised over the steps every seed has (a prefix of the
@@ -142,25 +150,44 @@ def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
         env = points["env"].iloc[0]
         for method, value in scratch.loc[scratch["env"] == env, ["method", "max_performance"]].itertuples(index=False):
             ax.axhline(value, color="black", ls=SCRATCH_STYLES.get(method, "-"), lw=1, zorder=0)
-        for method, group in points.groupby("method"):
+        # intervals for the front's points and the paper's two lines only: twenty crossing bars hide the points
+        barred = on_front | points["method"].isin([grid.REFERENCE_METHOD, "ccl_pqd"]).to_numpy()
+        for method, group in points[barred].groupby("method"):
             xerr = [group["max_drop"] - group["max_drop_ci_low"], group["max_drop_ci_high"] - group["max_drop"]]
             yerr = [group["max_performance"] - group["max_performance_ci_low"],
                     group["max_performance_ci_high"] - group["max_performance"]]
             ax.errorbar(group["max_drop"], group["max_performance"], xerr=xerr, yerr=yerr, fmt="none",
-                        ecolor=palette[method], elinewidth=0.8, alpha=0.6, zorder=1.5)
+                        ecolor=palette[method], elinewidth=0.8, alpha=0.5, capsize=2, zorder=1.5)
+        for method, group in points.groupby("method"):
             ax.scatter(group["max_drop"], group["max_performance"], color=palette[method], marker=markers[method],
                        label=method, zorder=2, edgecolor="black", linewidth=0.4, s=40)
+        # the front's points stand out: larger, with a thick outline
+        ax.scatter(front["max_drop"], front["max_performance"], s=150, facecolor="none", edgecolor="black",
+                   linewidth=1.6, zorder=2.8)
         diverged = points[~complete]
         ax.scatter(diverged["max_drop"], diverged["max_performance"], marker="x", color="red", s=70, zorder=3)
         thin = points[complete & ~eligible]
         ax.scatter(thin["max_drop"], thin["max_performance"], marker="o", facecolor="white", edgecolor="black",
                    s=70, zorder=2.5)
-        for row, is_front, reason in zip(points.itertuples(), on_front, why):
+        # α labels: offsets that turn round each point in order of position, so neighbours do not pile up
+        order = np.argsort(points["max_drop"].to_numpy() + 1e-9 * points["max_performance"].to_numpy())
+        offsets = [(4, 4), (4, -9), (-14, 4), (-14, -9)]
+        for rank, index in enumerate(order):
+            row, is_front, reason = points.iloc[index], on_front[index], why[index]
             text = "" if math.isnan(row.alpha) else f"{row.alpha:g}"
             if reason:
                 text += f" ({reason})"
-            ax.annotate(text, (row.max_drop, row.max_performance), fontsize=6, xytext=(3, 3),
+            ax.annotate(text, (row.max_drop, row.max_performance), fontsize=6, xytext=offsets[rank % len(offsets)],
                         textcoords="offset points", weight="bold" if is_front else "normal")
+        # the axes frame the points (and the from-scratch lines); an interval wider than that is cut at the frame
+        xs, ys = points["max_drop"], points["max_performance"]
+        lines = scratch.loc[scratch["env"] == env, "max_performance"]
+        x_pad = 0.12 * max(float(xs.max() - xs.min()), 1e-9 + abs(float(xs.mean())) * 0.05)
+        y_low, y_high = min(ys.min(), lines.min() if len(lines) else ys.min()), max(
+            ys.max(), lines.max() if len(lines) else ys.max())
+        y_pad = 0.12 * max(float(y_high - y_low), 1e-9 + abs(float(ys.mean())) * 0.05)
+        ax.set_xlim(float(xs.min()) - x_pad, float(xs.max()) + x_pad)
+        ax.set_ylim(float(y_low) - y_pad, float(y_high) + y_pad)
         ax.set_title(panel, size=8)
         ax.set_xlabel("max drop  −(m₀ − min m)  (0 is best)")
         ax.set_ylabel("max performance  max m")
@@ -181,7 +208,8 @@ def pareto(summary: pd.DataFrame, path: Path, min_seeds: int) -> None:
     labels = [h.get_label() for h in handles]
     fig.legend(handles, labels, loc="upper center", ncol=min(6, len(labels)), fontsize=7, bbox_to_anchor=(0.5, 1.04))
     fig.suptitle("Max drop vs max performance per method × α, methods that start from π_β alone (Fig 12); "
-                 "labels are α; bars: intervals over seeds", y=1.08, size=10)
+                 "labels are α; ringed: on the front; bars: intervals over seeds of the front's points, ws_td3 and "
+                 "ccl_pqd (cut at the frame)", y=1.08, size=10)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -255,20 +283,26 @@ def table_latex(table: pd.DataFrame, confidence: float, method: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(config: dict) -> None:
+def write(config: dict, curves: pd.DataFrame, summary: pd.DataFrame,
+          files: grid.ResultFiles = grid.STUDY_RESULTS) -> None:
+    """The config's figures and Table I from `curves` and `summary`, into `files`' figures/ and tables/."""
     sns.set_theme(style="whitegrid", context="paper")
-    curves = load_parquet(grid.CURVES, what="curves table")
-    summary = load_parquet(grid.SUMMARY, what="summary table")
-    stats = config["statistics"]
+    phases = config["phases"]
+    stats = {**config["statistics"], "critic_only_start": phases["collection_steps"],
+             "policy_start": phases["collection_steps"] + phases["critic_only_steps"]}
     for name in grid.figure_names(config):
         title, draw = FIGURES[name]
-        path = grid.FIGURE.format(name=name)
+        path = files.figure(name)
         draw(curves, summary, title, Path(path), stats)
         print(f"wrote {path}", flush=True)
     table = table_one(summary)
-    save_text(table_markdown(table, stats["confidence"], stats["method"]), grid.TABLE_ONE.format(fmt="md"))
-    save_text(table_latex(table, stats["confidence"], stats["method"]), grid.TABLE_ONE.format(fmt="tex"))
-    with writing(grid.TABLE_ONE.format(fmt="csv")) as tmp:
+    save_markdown(table_markdown(table, stats["confidence"], stats["method"]), files.table_one("md"), "Table I")
+    save_text(table_latex(table, stats["confidence"], stats["method"]), files.table_one("tex"))
+    with writing(files.table_one("csv")) as tmp:
         table.to_csv(tmp, index=False)
-    record_config(grid.FIGURES_DIR, "plot", {"figures": grid.figure_names(config)}, config)
     print(f"wrote Table I ({len(table)} rows) as {', '.join(grid.TABLE_FORMATS)}", flush=True)
+
+
+def run(config: dict) -> None:
+    write(config, load_parquet(grid.CURVES, what="curves table"), load_parquet(grid.SUMMARY, what="summary table"))
+    record_config(grid.FIGURES_DIR, "plot", {"figures": grid.figure_names(config)}, config)
