@@ -41,20 +41,7 @@ rule all:
         grid.all_targets(STUDY),
 
 
-# While the study is incomplete (a target that is one panel, or `--keep-going` past a failed job),
-# results/partial/index.md says which panels are built and which are missing, with the built ones'
-# verdicts and Table I rows merged; once every result exists it is removed.
-def merge_panels(log):
-    from wsrl.stages import panel
-
-    try:
-        done = panel.merge(STUDY)
-    except Exception as error:  # the report of the partial state must not hide the run's own outcome
-        done = f"results/partial/ not written: {error}"
-    if done:
-        print(f"wsrl: {done}")
-
-
+# While the study is incomplete, results/partial/index.md says which panels are built (common.smk).
 onsuccess:
     merge_panels(log)
 

@@ -71,3 +71,18 @@ def job_resources(rule):
     """What a job of `rule` asks the scheduler for (wsrl/resources.py's cost model)."""
     return {name: (lambda wildcards, name=name: resources.rule_resources(STUDY, rule, dict(wildcards.items()))[name])
             for name in resources.resource_names(STUDY, rule)}
+
+
+# While the study is incomplete (a target that is one panel, or `--keep-going` past a failed job),
+# results/partial/index.md says which panels are built and which are missing, with the built ones'
+# verdicts and Table I rows merged; once every result exists it is removed.
+def merge_panels(log):
+    """Called at the end of every invocation that ran jobs (onsuccess, onerror in the Snakefile)."""
+    from wsrl.stages import panel
+
+    try:
+        done = panel.merge(STUDY)
+    except Exception as error:  # the report of the partial state must not hide the run's own outcome
+        done = f"results/partial/ not written: {error}"
+    if done:
+        print(f"wsrl: {done}")
