@@ -1,4 +1,4 @@
-"""The expert runs of a build, as README "Runtimes" reports them: per env and level, each candidate seed's
+"""The expert runs of a build, as docs/runtimes.md reports them: per env and level, each candidate seed's
 outcome (reached at step N / stopped by a plateau or the budget / still training), its best evaluation
 return and step, and its training time.
 

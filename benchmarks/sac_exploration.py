@@ -9,7 +9,7 @@ TD3's noise and for SAC at a grid of σ; the σ whose deviation equals TD3's is 
 
 The temperature starts where the entropy term changes the soft value by `--entropy-share` (1%) of the
 reward per step under π_β: α0 = share · mean|r| / |E[log π(ã|s)]| at that σ, so the warm-started critic learns
-nearly the Q that ws_td3's does and automatic tuning moves α from there (README "Methods").
+nearly the Q that ws_td3's does and automatic tuning moves α from there (docs/methods.md).
 
     python benchmarks/sac_exploration.py --workdir <a built study> --env HalfCheetah-v5 --level 4000
 """

@@ -26,7 +26,7 @@ Scenarios:
           all studies and among those the gate let through (selective inference).
   paper   effects of the paper's size (Table I, HalfCheetah 4K: WS-TD3 Min -589, CCL-PQD 2690 from a start of
           about 4000; PPO and the expert's critic as in Fig 1 and section 6; IBRL and PEX dropping as WS-TD3).
-  hc4k    the sizes the HalfCheetah 4K build of the default config measured (README "Methods": R_0 4,078;
+  hc4k    the sizes the HalfCheetah 4K build of the default config measured (docs/methods.md: R_0 4,078;
           ws_td3 -3,956 and final 5,015; ccl_pqd 0.01 -331 and 4,567; ibrl, pex, jsrl, ccl_ens at their two α;
           CCL-PQD 1e-4 unmeasured there, so ccl_ens 1e-4's -178 and 4,164 stand in), for claim i's power; and
           the front's two geometries at those sizes: PPO at the least-drop end (-150, 4,100: the paper's Fig 12)
@@ -65,7 +65,7 @@ WS_FINAL, PPO_FINAL = 5000.0, 4000.0  # the default study's WS-TD3 and PPO level
 OTHERS = 12  # the default grid's other points that start from π_β
 ACROSS_RESAMPLES = 500  # the stratified bootstrap's resamples in a simulated study (the study's: statistics.resamples)
 SCENARIOS = ("null", "h-gate", "paper", "hc4k", "across-null", "across-paper")
-# The HalfCheetah 4K build (README "Methods"), as (depth below R_0, final level): R_0 4,078.
+# The HalfCheetah 4K build (docs/methods.md), as (depth below R_0, final level): R_0 4,078.
 HC4K_START = 4078.0
 HC4K = {("ws_td3", math.nan): (3956, 5015), ("ccl_pqd", 0.01): (331, 4567), ("ccl_pqd", 0.0001): (178, 4164),
         ("ibrl", 0.1): (3273, 4827), ("ibrl", 10.0): (3208, 4918), ("pex", 0.1): (2723, 5095),
@@ -197,8 +197,8 @@ def panels(rng, n: int, scenario: str, model: str) -> list[tuple[str, tuple[str,
 # Under the null scenario, the lines and verdicts whose hypothesis is false (b1 on ws_td3_qbuf, which removes
 # half, is not; h's drop lines are a's rule on a true drop); b1's verdict is (it needs ws_td3_q's line too).
 NULL_LINES = ("a: ws_td3:", "b1: ws_td3_q:", "b2: ws_td3_qbuf:", "b2: ws_td3_q:", "c", "d", "e", "f", "g", "i",
-              "h: ws_sac: ratio of its max drop to WS-TD3's (not much milder)",
-              "h: ws_ddpg: ratio of its max drop to WS-TD3's (not much deeper)",
+              "h: ws_sac: ratio of its policy-phase drop to WS-TD3's (not much milder)",
+              "h: ws_ddpg: ratio of its policy-phase drop to WS-TD3's (not much deeper)",
               "a verdict", "b1 verdict", "b2 verdict", "c verdict", "d verdict", "e verdict", "f verdict",
               "g verdict", "h verdict", "i verdict", "i (any line)")
 

@@ -1,11 +1,12 @@
-# The paper's full grid (README "The protocol"): HalfCheetah 4K and 10K, Hopper, Humanoid, Ant and the
+# The paper's full grid (docs/protocol.md): HalfCheetah 4K and 10K, Hopper, Humanoid, Ant and the
 # Fetch tasks; 1M-step runs; 5 seeds; the authors' α grids. Days of compute on a workstation.
 device: cpu
 torch_threads: 1
-precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
+precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (docs/benchmarks.md)
+tensorboard: false   # true: each run's curve as TensorBoard scalars too (<run dir>/tensorboard/)
 seeds: [0, 1, 2, 3, 4]
 sources: [bc]        # the authors' warm-start scripts load the BC actor
-behaviour: {}        # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+behaviour: {}        # your own behavioural policies: datasets or actors (docs/own-policy.md)
 
 phases:
   collection_steps: 25000
@@ -16,29 +17,29 @@ evaluation:
   every_steps: 5000
   episodes: 10
 
-divergence:          # a run's first non-finite loss or parameter (README "When things go wrong")
+divergence:          # a run's first non-finite loss or parameter (docs/troubleshooting.md)
   check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
   on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
 
-resume:              # a long run saves its state, to continue after a kill (README "Running on a cluster")
-  every_steps: 5000    # and at once on SIGTERM; a save costs ~0.15% of a run (README "Running on a cluster")
+resume:              # a long run saves its state, to continue after a kill (docs/cluster.md)
+  every_steps: 5000    # and at once on SIGTERM; a save costs ~0.15% of a run (docs/cluster.md)
   keep_finished: false    # true: raising phases.total_steps continues finished runs (costs their buffers' disk)
 
 resources:           # what each job asks a scheduler for: the cost model of wsrl/resources.py, times
   safety_factor: 2.0   # this factor (cluster nodes differ from the machine the model was measured on)
   min_runtime_minutes: 5
 
-statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
+statistics:          # intervals over seeds and the verdicts of results/findings.md (docs/statistics.md)
   confidence: 0.95
   resamples: 2000      # resamples of the seeds for the bootstrap methods
   method: student_t    # student_t (jackknife se; covers 93-97% at 5 seeds), or scipy's percentile, basic, BCa
   seed: 0
   min_seeds: 3         # fewer seeds: a finding is inconclusive
 
-metrics:             # definitions behind the tables (README "Metrics")
+metrics:             # definitions behind the tables (docs/metrics.md)
   final_evaluations: 3   # final performance: mean of a run's last evaluations (the paper's "in the long run")
 
-findings:            # the thresholds of results/findings.md's rules (README "Statistics")
+findings:            # the thresholds of results/findings.md's rules (docs/statistics.md)
   severe_drop: 0.25        # (a) "severe": a max drop of more than this fraction of |R_0|
   most_of_the_drop: 0.5    # (b) "most of the drop": more than this fraction of WS-TD3's drop removed
   not_reduced_margin: 0.25 # (e) "not significantly reduced": removes less than this fraction of the drop
@@ -67,8 +68,8 @@ sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py 
   policy_frequency: 2        # every 2nd critic update: 2 actor and temperature steps
   log_std_min: -5
   log_std_max: 2
-  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
-  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (docs/methods.md)
+  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (docs/methods.md)
   scratch_initial_temperature: 1.0 # SAC from scratch (method sac): CleanRL's α = 1
   scratch_random_steps: 5000  # SAC from scratch: CleanRL's learning_starts
 
@@ -84,12 +85,12 @@ bc:
 
 envs:
   HalfCheetah-v5:
-    # Measured (README "Runtimes"): seed 0 reaches 4,000 at 80K steps and 10,000 at 1.835M (about +100 to
+    # Measured (docs/runtimes.md): seed 0 reaches 4,000 at 80K steps and 10,000 at 1.835M (about +100 to
     # +300 per 100K steps after 1.5M), so 10K needs most of the 3M budget.
     expert: {kind: td3, seed: 0, levels: [4000, 10000], max_steps: 3000000}
     bc_steps: 5000
   Hopper-v5:
-    # Measured (README "Runtimes"): seeds 0 and 1 sit on plateaus near 400 and are stopped at 195K and 245K
+    # Measured (docs/runtimes.md): seeds 0 and 1 sit on plateaus near 400 and are stopped at 195K and 245K
     # steps; seed 2 reaches 2,000 at 250K. The plateau rule hands over after 30 evaluations (150K steps)
     # without a gain of 5% of the level (100) over the last best that counted (noise on a plateau makes new
     # bests of a few points).
@@ -183,8 +184,8 @@ methods:
     discount: 0.99
     lr: 3.0e-4
     anneal_lr: true
-    clip_value_loss: false   # value targets V can fit (README "Methods": PPO)
+    clip_value_loss: false   # value targets V can fit (docs/methods.md: PPO)
     value_coef: 0.5
     entropy_coef: 0.0
     max_grad_norm: 0.5
-    initial_std: 0.1         # σ in units of max_action: TD3's exploration noise (README "Methods": PPO)
+    initial_std: 0.1         # σ in units of max_action: TD3's exploration noise (docs/methods.md: PPO)

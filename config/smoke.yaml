@@ -2,10 +2,11 @@
 # (a few minutes on 2 cores). Tiny networks and short phases are chosen here, nowhere in code.
 device: cpu
 torch_threads: 1
-precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (README "Benchmarks")
+precision: fp32      # bf16: the policy phase's matrix products in bfloat16 (docs/benchmarks.md)
+tensorboard: false   # true: each run's curve as TensorBoard scalars too (<run dir>/tensorboard/)
 seeds: [0, 1]
 sources: [bc]
-behaviour:            # your own behavioural policies: datasets or actors (README "Your own behavioural policy")
+behaviour:            # your own behavioural policies: datasets or actors (docs/own-policy.md)
   lander_demos:       # the paper's human-demonstration setting: imperfect demonstrations made here (a stand-in)
     kind: dataset
     env: LunarLanderContinuous-v3
@@ -30,11 +31,11 @@ evaluation:
   every_steps: 300
   episodes: 3
 
-divergence:          # a run's first non-finite loss or parameter (README "When things go wrong")
+divergence:          # a run's first non-finite loss or parameter (docs/troubleshooting.md)
   check_every: 1       # env steps between checks of the logged losses (1: the exact step is named)
   on_divergence: record  # record: the run ends there, marked diverged in every table; fail: the job fails
 
-resume:              # a long run saves its state, to continue after a kill (README "Running on a cluster")
+resume:              # a long run saves its state, to continue after a kill (docs/cluster.md)
   every_steps: 300   # and at once on SIGTERM; the cost of a save is measured in the README
   keep_finished: false    # true: raising phases.total_steps continues finished runs
 
@@ -42,17 +43,17 @@ resources:           # what each job asks a scheduler for: the cost model of wsr
   safety_factor: 2.0   # this factor (cluster nodes differ from the machine the model was measured on)
   min_runtime_minutes: 5
 
-statistics:          # intervals over seeds and the verdicts of results/findings.md (README "Statistics")
+statistics:          # intervals over seeds and the verdicts of results/findings.md (docs/statistics.md)
   confidence: 0.95
   resamples: 500       # resamples of the seeds for the bootstrap methods
   method: student_t    # student_t (jackknife se; covers 93-97% at 5 seeds), or scipy's percentile, basic, BCa
   seed: 0
   min_seeds: 2         # fewer seeds: a finding is inconclusive
 
-metrics:             # definitions behind the tables (README "Metrics")
+metrics:             # definitions behind the tables (docs/metrics.md)
   final_evaluations: 3   # final performance: mean of a run's last evaluations (the paper's "in the long run")
 
-findings:            # the thresholds of results/findings.md's rules (README "Statistics")
+findings:            # the thresholds of results/findings.md's rules (docs/statistics.md)
   severe_drop: 0.25        # (a) "severe": a max drop of more than this fraction of |R_0|
   most_of_the_drop: 0.5    # (b) "most of the drop": more than this fraction of WS-TD3's drop removed
   not_reduced_margin: 0.25 # (e) "not significantly reduced": removes less than this fraction of the drop
@@ -81,8 +82,8 @@ sac:                 # Haarnoja et al. 2018, CleanRL's sac_continuous_action.py 
   policy_frequency: 2        # every 2nd critic update: 2 actor and temperature steps
   log_std_min: -5
   log_std_max: 2
-  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (README "Methods")
-  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (README "Methods")
+  initial_log_std: -1.6      # a warm start's σ (0.20): TD3's collection spread on π_β's states (docs/methods.md)
+  initial_temperature: 0.002 # a warm start's α: the entropy term is 1% of the reward per step (docs/methods.md)
   scratch_initial_temperature: 1.0 # SAC from scratch (method sac): CleanRL's α = 1
   scratch_random_steps: 200    # SAC from scratch: CleanRL's learning_starts
 
@@ -101,7 +102,7 @@ envs:
     max_episode_steps: 100
     expert:
       kind: td3
-      # Candidates: seed 0 reaches 30 at 30K steps on the CPUs measured (README "Reproducibility"); another
+      # Candidates: seed 0 reaches 30 at 30K steps on the CPUs measured (docs/reproducibility.md); another
       # CPU trains another course, and a seed that misses a level within the budget hands over to the next.
       seeds: [0, 1, 2]
       levels: [5, 30]
@@ -184,8 +185,8 @@ methods:
     discount: 0.99
     lr: 3.0e-4
     anneal_lr: true
-    clip_value_loss: false   # value targets V can fit (README "Methods": PPO)
+    clip_value_loss: false   # value targets V can fit (docs/methods.md: PPO)
     value_coef: 0.5
     entropy_coef: 0.0
     max_grad_norm: 0.5
-    initial_std: 0.1         # σ in units of max_action: TD3's exploration noise (README "Methods": PPO)
+    initial_std: 0.1         # σ in units of max_action: TD3's exploration noise (docs/methods.md: PPO)

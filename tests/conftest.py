@@ -30,7 +30,8 @@ torch.set_num_threads(1)
 # so a worker that takes the last long one does not leave the other idle at the end.
 BUILDS_THE_STUDY = "test_study.py"
 SMOKE_FILES_LONGEST_FIRST = ["test_slurm.py", "test_resume.py", "test_failures.py", "test_sources.py",
-                             "test_reference.py", "test_external_method.py", "test_diagnostics.py", "test_resources.py"]
+                             "test_reference.py", "test_external_method.py", "test_diagnostics.py", "test_resources.py",
+                             "test_api.py"]
 
 
 @pytest.hookimpl(tryfirst=True)

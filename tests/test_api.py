@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from helpers import REPO
 from wsrl import api
 
 POLICY_START = 20
@@ -84,3 +85,22 @@ def test_what_a_frame_lacks_is_named():
     with pytest.raises(api.CurveError, match="share 0 evaluation step\\(s\\)"):
         api.summarise(curves, POLICY_START)
 
+
+
+@pytest.mark.study
+def test_the_example_notebook_runs_on_a_built_study(smoke_study, monkeypatch):
+    """examples/analyse_a_study.ipynb, executed top to bottom (nbclient) on the smoke study: no cell fails, the
+    verdict table and the hand-made curve's claims are in its outputs, and its figure is drawn."""
+    import nbclient
+    import nbformat
+
+    notebook = nbformat.read(REPO / "examples" / "analyse_a_study.ipynb", as_version=4)
+    monkeypatch.setenv("WSRL_STUDY", str(smoke_study))
+    nbclient.NotebookClient(notebook, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(REPO / "examples")}}).execute()
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    text = "\n".join(str(o.get("data", {}).get("text/plain", o.get("text", ""))) for o in outputs)
+    assert "verdict" in text and ("supported" in text or "inconclusive" in text)
+    assert any("image/png" in o.get("data", {}) for o in outputs)
+    assert "ccl_pqd" in text and "max_drop" in text

@@ -1,4 +1,4 @@
-"""PQD identities and the CCL confidence schedule (paper eqs. 8, 10-12; README "The protocol")."""
+"""PQD identities and the CCL confidence schedule (paper eqs. 8, 10-12; docs/protocol.md)."""
 
 from __future__ import annotations
 

@@ -76,6 +76,16 @@ def test_claim_b_has_a_less_severe_and_a_most_of_the_drop_line():
     assert verdict(noisy, "b2") == INCONCLUSIVE
 
 
+def test_claim_b_is_undecided_where_ws_td3s_own_drop_is_not_severe():
+    """b1 and b2 presuppose the degradation (a fixed sequence: a first): a mild dip of WS-TD3, however much of it
+    the expert's critic removes, gives no verdict, with the reason."""
+    found = findings_of([group("ws_td3", dip=8), group("ws_td3_q", dip=0)], claims=("a", "b1", "b2"))
+    assert verdict(found, "a") == CONTRADICTED
+    for claim in ("b1", "b2"):
+        (line,) = [f for key, f in found.items() if key[0] == claim]
+        assert line.verdict == INCONCLUSIVE and "not severe" in line.detail and line.estimate is None
+
+
 def test_a_variant_that_never_dips_removes_the_drop_with_a_spread_over_seeds():
     """The fraction removed is read from the lowest policy-phase evaluation, not clipped at R_0: a variant whose
     mean curve stays above its start removes more than all of the drop, with a spread, so b1 and b2 are decided
@@ -273,7 +283,7 @@ def test_with_no_effect_no_rule_says_supported_in_more_than_5_percent_of_studies
 def test_the_front_rule_has_power_at_the_halfcheetah_4k_sizes():
     """The front's two geometries at the HalfCheetah 4K build's sizes (benchmarks/verdict_rules.py, scenario
     hc4k), 500 studies of 5 seeds: with CCL-PQD at the least-drop end some α is shown on the front in at least
-    75% of them; with PPO there (the paper's Fig 12) the rule has less room (README "Statistics": ~25% at 5
+    75% of them; with PPO there (the paper's Fig 12) the rule has less room (docs/statistics.md: ~25% at 5
     seeds, ~85% at 10) but more than its level; and some CCL-PQD α drops less than IBRL and PEX at both their α
     (about -3,000 against CCL-PQD's -331) in at least 70% of them, through the family's correction."""
     shares = verdict_rules.verdict_shares(5, 500, "hc4k", Intervals(0.95, "student_t", 2000, 0))
@@ -427,3 +437,24 @@ def test_across_envs_needs_two_panels_and_claim_i_is_one_family():
     assert by == {"max_drop": SUPPORTED, "max_performance": CONTRADICTED, "final_performance": CONTRADICTED}
     (verdict,) = [f for f in found if f.scope == "claim"]
     assert verdict.extra["subject"] == "ibrl" and verdict.verdict == CONTRADICTED
+
+
+def test_across_envs_h_reads_each_panels_policy_phase_drop_ratio_where_a_holds_across_envs():
+    """ws_sac dips 54% where WS-TD3 dips 60% on every panel (ratio 0.9, within [0.5, 2]): both of h's ratio
+    lines supported across envs, the IQM over the panels of each panel's ratio; where WS-TD3's drop is mild
+    (claim a contradicted across envs) the ratio lines are undecided, with the reason."""
+    def make(dip):
+        def panel(scale, i):
+            return [group("ws_td3", dip=dip * scale, final=scale, noise=0.005 * scale, start=scale, seed=i),
+                    group("ws_sac", dip=0.9 * dip * scale, final=scale, noise=0.005 * scale, start=scale, seed=i)]
+        return panel
+
+    found = _across(_panels(make(0.6)), claims=("a", "h"))
+    ratios = [f for f in found if f.claim == "h" and f.scope == "line" and "ratio" in f.quantity]
+    assert len(ratios) == 2 and all("policy-phase drop" in f.quantity for f in ratios)
+    assert all(f.verdict == SUPPORTED and f.estimate.point[0] == pytest.approx(0.9, abs=0.02) for f in ratios)
+    mild = _across(_panels(make(0.05)), claims=("a", "h"))
+    assert [f.verdict for f in mild if f.claim == "a" and f.scope == "line"] == [CONTRADICTED]
+    undecided = [f for f in mild if f.claim == "h" and f.scope == "line" and "ratio" in f.quantity]
+    assert len(undecided) == 2 and all(f.verdict == INCONCLUSIVE and f.estimate is None and "not severe" in f.detail
+                                       for f in undecided)

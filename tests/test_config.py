@@ -148,7 +148,7 @@ def test_a_level_runs_only_the_methods_its_level_methods_name():
 
 def test_the_command_line_describes_every_argument_and_its_exit_codes():
     """`--help` of a stage names every argument with what it takes (methods listed, `--alpha none` explained),
-    `--version` prints the package's, and a usage error exits 2 (README "When things go wrong")."""
+    `--version` prints the package's, and a usage error exits 2 (docs/troubleshooting.md)."""
     from wsrl import __version__, methods
 
     run = [sys.executable, "-m", "wsrl"]
@@ -189,3 +189,16 @@ def test_a_panel_cut_of_the_config_runs_exactly_that_panels_runs_with_the_studys
     smoke = study_config.load([SMOKE_CONFIG])
     for panel in grid.panels(smoke):
         assert f"panel {panel}: " in result.stdout and panel.files.table_one("md") in result.stdout
+
+
+def test_tensorboard_on_without_its_package_is_refused_naming_the_key(monkeypatch):
+    from wsrl import tensorboard
+
+    config = study_config.load_files([SMOKE_CONFIG])
+    config["tensorboard"] = True
+    monkeypatch.setattr(tensorboard, "missing_package", lambda: "the tensorboard package is not installed")
+    with pytest.raises(study_config.ConfigError, match="config.tensorboard: true, but the tensorboard package"):
+        study_config.validate(config)
+    config["tensorboard"] = "yes"
+    with pytest.raises(study_config.ConfigError, match="tensorboard"):
+        study_config.validate(config)

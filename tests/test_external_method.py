@@ -1,5 +1,5 @@
 """A method from outside the package: a tiny distribution declaring an entry point in the group `wsrl.methods`
-(README "Your own method") is installed to a directory of its own, validated by the config like an in-tree
+(docs/own-method.md) is installed to a directory of its own, validated by the config like an in-tree
 method, and built into a slice of the smoke study by Snakemake."""
 
 from __future__ import annotations

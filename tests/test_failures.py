@@ -1,5 +1,5 @@
 """Failures cannot hide: diverged runs, out-of-range settings, mismatched or corrupt files, and messages
-instead of tracebacks. README "When things go wrong" lists each case."""
+instead of tracebacks. docs/troubleshooting.md lists each case."""
 
 from __future__ import annotations
 
@@ -142,32 +142,38 @@ def _planned(workdir: Path, config: dict) -> dict[str, int]:
 RESULTS = {"aggregate", "findings", "paper_comparison", "plot", "all"}
 DIAGNOSTICS = {"diagnose", "diagnostics_tables", "diagnostic_figures", "diagnostic_fig7", "findings", "all"}
 RUNS = {"pretrain", "warmstart"}
+# each panel's own rule (its results from its runs): a change reruns the panels whose runs or results it changes
+HC5, HC30 = "panel_HalfCheetah_v5_5_bc", "panel_HalfCheetah_v5_30_bc"
+FETCH, LANDER = "panel_FetchPush_v4_scripted_bc", "panel_LunarLanderContinuous_v3_external_lander_demos"
+HC, PANELS = {HC5, HC30}, {HC5, HC30, FETCH, LANDER}
 
 
 @pytest.mark.study
 @pytest.mark.parametrize("change, rules", [
     # adding a method to an env plans only its runs and the results
-    (lambda c: c["envs"]["FetchPush-v4"]["methods"].append("bc_policy_penalty"), {"warmstart"} | RESULTS),
-    (lambda c: c["methods"]["ccl_pqd"]["alphas"].append(1e-3), {"warmstart"} | RESULTS),
-    (lambda c: c["methods"]["ccl_pqd"].update(noise_samples=60), {"warmstart"} | RESULTS),
-    (lambda c: c["phases"].update(critic_only_steps=900), RUNS | RESULTS | DIAGNOSTICS),
+    (lambda c: c["envs"]["FetchPush-v4"]["methods"].append("bc_policy_penalty"), {"warmstart", FETCH} | RESULTS),
+    (lambda c: c["methods"]["ccl_pqd"]["alphas"].append(1e-3), {"warmstart"} | RESULTS | PANELS),
+    (lambda c: c["methods"]["ccl_pqd"].update(noise_samples=60), {"warmstart"} | RESULTS | PANELS),
+    (lambda c: c["phases"].update(critic_only_steps=900), RUNS | RESULTS | DIAGNOSTICS | PANELS),
     # the experts and pretrainings do not read the runs' length: only the runs and the baseline rerun
     (lambda c: c["phases"].update(total_steps=2700),
-     {"td3_baseline", "scratch_baseline", "warmstart", "diagnostic_fig7"} | RESULTS),
+     {"td3_baseline", "scratch_baseline", "warmstart", "diagnostic_fig7"} | RESULTS | PANELS),
     # SAC from scratch reads only the scratch_* keys of config.sac, a warm start only the others
-    (lambda c: c["sac"].update(scratch_initial_temperature=0.5), {"scratch_baseline"} | RESULTS),
-    (lambda c: c["sac"].update(initial_temperature=0.003), RUNS | RESULTS),
-    (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS),
-    (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}),
-    (lambda c: c["statistics"].update(resamples=400), RESULTS),
-    (lambda c: c["findings"].update(severe_drop=0.3), {"findings", "all"}),
-    (lambda c: c["metrics"].update(final_evaluations=2), RESULTS),
+    (lambda c: c["sac"].update(scratch_initial_temperature=0.5), {"scratch_baseline"} | RESULTS | HC),
+    (lambda c: c["sac"].update(initial_temperature=0.003), RUNS | RESULTS | {HC5}),  # ws_sac runs at level 5
+    (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS | HC),  # claim g's percentiles
+    (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}
+     | PANELS),
+    (lambda c: c["statistics"].update(resamples=400), RESULTS | PANELS),
+    (lambda c: c["findings"].update(severe_drop=0.3), {"findings", "all"} | PANELS),
+    (lambda c: c["metrics"].update(final_evaluations=2), RESULTS | PANELS),
     # min_seeds is a rule of the findings and of Fig 12's front, not of the intervals aggregate computes
-    (lambda c: c["statistics"].update(min_seeds=3), {"findings", "plot", "all"}),
+    (lambda c: c["statistics"].update(min_seeds=3), {"findings", "plot", "all"} | PANELS),
     # the diagnostics figures show the first configured seed; the findings pair seeds in no order
     (lambda c: c["diagnostics"].update(seeds=c["diagnostics"]["seeds"][::-1]), {"diagnostic_figures", "all"}),
-    (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS),
-    (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS),
+    (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS | HC),  # FetchPush: its bc_steps
+    (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS | HC
+     | {FETCH}),
 ])
 def test_a_config_change_reruns_only_what_it_changes(smoke_study, smoke, change, rules):
     config = copy.deepcopy(smoke)
@@ -182,7 +188,7 @@ def test_adding_a_method_to_an_env_plans_exactly_its_runs(smoke_study, smoke):
     planned = _planned(smoke_study, config)
     assert planned["warmstart"] == len(config["methods"]["bc_policy_penalty"]["alphas"]) * len(config["seeds"])
     assert {k: v for k, v in planned.items() if k != "warmstart"} == {"aggregate": 1, "findings": 1, "plot": 1,
-                                                                       "paper_comparison": 1, "all": 1}
+                                                                       "paper_comparison": 1, "all": 1, FETCH: 1}
 
 
 @pytest.mark.study
@@ -198,6 +204,7 @@ def test_adding_an_expert_level_plans_only_that_levels_jobs(smoke_study, smoke):
     assert planned["pretrain"] == len({k.pretrain_checkpoint for k in new} - {None})
     assert planned["diagnose"] == len(config["diagnostics"]["seeds"])
     assert "td3_baseline" not in planned and "scratch_baseline" not in planned
+    assert {rule for rule in planned if rule.startswith("panel_")} == {"panel_HalfCheetah_v5_31_bc"}  # its own
 
 
 @pytest.mark.study
@@ -695,14 +702,14 @@ def test_a_level_one_seed_cannot_reach_is_the_next_candidates(smoke, tmp_path):
     assert passed_over["wall_seconds"] > 0 and used["wall_seconds"] == curve["wall_seconds"].iloc[-1]
     report = subprocess.run([sys.executable, str(REPO / "benchmarks" / "expert_runs.py"), "--workdir", str(workdir),
                              "--config", str(workdir / "config-under-test.yaml")],
-                            capture_output=True, text=True, check=True).stdout  # README "Runtimes"' table
+                            capture_output=True, text=True, check=True).stdout  # docs/runtimes.md' table
     assert re.search(rf"\| HalfCheetah-v5 \| {re.escape(tag)} \| {low} \| budget \| {budget:,} \| .* \|\n"
                      rf"\| HalfCheetah-v5 \| {re.escape(tag)} \| {high} \| reached \| 0 \| ", report), report
     assert not any((workdir / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level=tag)).glob("seed*"))
 
 
 def test_the_plateau_rule_with_a_minimum_gain_is_not_held_off_by_noise():
-    """Hand-built evaluations like Hopper-v5 seed 0's (README "Runtimes"): a climb to 315 at 75K, 377 at 100K,
+    """Hand-built evaluations like Hopper-v5 seed 0's (docs/runtimes.md): a climb to 315 at 75K, 377 at 100K,
     then noise on the plateau with a slightly higher best, 386 at 210K. Any new best restarts the count
     (min_gain 0: no stop by 300K with 30 evaluations of 5K); with a gain of 5% of the 2,000 level (100) the
     last progress is 315 at 75K, so it stops at 225K. A real climb (+150) restarts it."""

@@ -552,3 +552,16 @@ def test_jsrl_evaluates_the_combined_policy_and_its_step_0_is_pi_betas():
         policy = agent.actor(torch.as_tensor(obs)).numpy()
     assert all(np.array_equal(a, ws.act_batch(obs)) for a in actions[:50])
     assert all(np.array_equal(a, policy) for a in actions[50:])
+
+
+def test_every_method_has_its_current_docs_page():
+    """docs/methods/<method>.md is what tools/method_pages.py makes of the method's module, its Method entry, the
+    shipped configs and docs/methods.md: a change to any of them without the pages regenerated fails here."""
+    import subprocess
+    import sys
+
+    from helpers import REPO
+
+    result = subprocess.run([sys.executable, str(REPO / "tools" / "method_pages.py"), "--check"], capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stderr

@@ -94,8 +94,8 @@ def test_runs_one_study_lacks_and_curves_that_differ_are_listed():
 
 def test_agreements_false_alarms_stay_under_its_level_on_simulated_studies():
     """Two draws of one study (the default study's HalfCheetah 4K sizes): Holm over the comparison's 55 tests
-    keeps 'any flag' at or below 5% under normal and outlier noise (benchmarks/reference_agreement.py, README
-    "Reference results"); a ws_td3 dipping twice as deep is flagged at 10 seeds."""
+    keeps 'any flag' at or below 5% under normal and outlier noise (benchmarks/reference_agreement.py,
+    docs/reproducibility.md); a ws_td3 dipping twice as deep is flagged at 10 seeds."""
     for model in ("normal", "outlier"):
         any_flag, single = flag_shares(150, 3, model, "null")
         assert any_flag <= 0.05 and single <= 0.08, (model, any_flag, single)
@@ -120,7 +120,7 @@ def test_the_smoke_study_beside_its_shipped_reference(smoke_study):
     log = (smoke_study / "data" / "logs" / "compare_reference" / "smoke.log").read_text()
     from wsrl import config as study_config
 
-    same_config = study_config.digest(study_config.load([SMOKE_CONFIG])) == provenance["config_digest"]
+    same_config = study_config.numbers_digest(study_config.load([SMOKE_CONFIG])) == provenance["config_digest"]
     if reference.platform_fingerprint() == provenance["platform"] and same_config:
         assert result.returncode == 0, log
         assert "**AGREES** — mode *identical*" in log and "0 runs differ." in log

@@ -441,3 +441,28 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+@pytest.mark.study
+def test_tensorboard_files_hold_each_evaluation_once_after_a_kill_and_resume(smoke_study, references, tmp_path):
+    """config.tensorboard: a warm-start run killed with SIGKILL and resumed writes two event files; TensorBoard
+    reads every evaluation of its curve once (the second process purges what the first wrote), the values the
+    curve's, the forked pre-policy evaluations included."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    config = copy.deepcopy(references[0])
+    config["tensorboard"] = True
+    key = next(k for k in grid.warmstart_runs(config) if k.method == "ccl_pqd" and k.env == "HalfCheetah-v5")
+    resumed = study_copy(smoke_study, tmp_path / "resumed", "runs")
+    _interrupt(resumed, config, _warmstart_args(key), resumed / key.directory / RESUME_DIR, signal.SIGKILL, seed=4)
+    logs = resumed / key.directory / "tensorboard"
+    assert len(list(logs.glob("events.out.tfevents.*"))) == 2
+    events = EventAccumulator(str(logs))
+    events.Reload()
+    curve = pd.read_parquet(resumed / key.curve)
+    for column, tag in (("return_mean", "eval/return_mean"), ("critic_loss", "train/critic_loss")):
+        rows = curve[curve[column].notna()]
+        scalars = events.Scalars(tag)
+        assert [s.step for s in scalars] == rows["step"].tolist(), tag
+        np.testing.assert_allclose([s.value for s in scalars], rows[column], rtol=1e-6)  # float32 in the file
+    assert curve["phase"].iloc[0] == "collection" and events.Scalars("eval/return_mean")[0].step == 0

@@ -204,7 +204,7 @@ def test_the_default_intervals_cover_93_to_97_percent_at_5_seeds():
 def test_bootstrap_intervals_cover_the_true_value_in_about_95_percent_of_studies_of_100_seeds():
     """500 studies of 100 seeds, R_st = μ_t + N(0, 15²): the 95% percentile intervals of m_0, max drop,
     max performance, Avg and of a paired difference must cover the truth in 92-98% of them (an interval that
-    covers 88% would pass in 0.3% of such draws). (With few seeds they cover less: README "Statistics" gives
+    covers 88% would pass in 0.3% of such draws). (With few seeds they cover less: docs/statistics.md gives
     the measured coverage.)"""
     rng = np.random.default_rng(2026)
     bootstrap = Intervals(0.95, "percentile", 499, 7)

@@ -555,11 +555,17 @@ def test_every_warm_start_starts_at_pi_betas_return(smoke_study, smoke_config):
     assert {"perturbation", "pex", "jsrl", "ws_sac"} <= checked
 
 
-def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, tmp_path):
+@pytest.fixture(scope="module")
+def report(smoke_study, tmp_path_factory) -> Path:
+    """`snakemake --report` of the smoke study, built once for the report's tests."""
+    path = tmp_path_factory.mktemp("report") / "report.zip"
+    snakemake(smoke_study, "--report", str(path), "--configfile", str(SMOKE_CONFIG))
+    return path
+
+
+def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, report):
     import zipfile
 
-    report = tmp_path / "report.zip"
-    snakemake(smoke_study, "--report", str(report), "--configfile", str(SMOKE_CONFIG))
     from collections import Counter
 
     with zipfile.ZipFile(report) as archive:
@@ -579,6 +585,45 @@ def test_the_report_holds_every_figure_and_table(smoke_study, smoke_config, tmp_
     assert "<strong>supported</strong>" in findings_page or "<strong>inconclusive</strong>" in findings_page
     for env in smoke_config["diagnostics"]["envs"]:
         assert env in html  # the diagnostics figures are grouped by env
+
+
+def test_the_report_shows_the_headline_pages_inline_in_a_browser(smoke_study, report, tmp_path):
+    """The report in headless chromium: the findings, the paper comparison and Table I open inline from their eye
+    icons as pages with tables (Markdown and CSV showed nothing there). Screenshots: results/report-screenshots/
+    of the smoke study's work dir. Needs Debian's chromium (tools/install-browser.sh); skipped without it unless
+    WSRL_REQUIRE_BROWSER=1 (CI)."""
+    import os
+    import shutil
+    import zipfile
+
+    chromium = shutil.which("chromium")
+    if chromium is None:
+        reason = "no chromium: sudo bash tools/install-browser.sh"
+        if os.environ.get("WSRL_REQUIRE_BROWSER") == "1":
+            pytest.fail(reason)
+        pytest.skip(reason)
+    from playwright.sync_api import sync_playwright
+
+    with zipfile.ZipFile(report) as archive:
+        archive.extractall(tmp_path)
+    shots = smoke_study / "results" / "report-screenshots"
+    shots.mkdir(exist_ok=True)
+    pages = {"Findings": ["results/findings.html", "results/paper_comparison.html"],
+             "Table I": ["results/tables/table1.html"]}
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        for category, files in pages.items():
+            for name in files:
+                page.goto((tmp_path / "report" / "report.html").as_uri())
+                page.get_by_text(category, exact=True).click()
+                page.locator("tr", has_text=name).first.locator("a[iconname=eye]").click()
+                frame = page.frame_locator("iframe").first
+                frame.locator("table td").first.wait_for(timeout=10_000)
+                assert frame.locator("table").count() >= 1 and frame.locator("td").count() > 10, name
+                page.screenshot(path=str(shots / f"{Path(name).stem}.png"))
+        browser.close()
+    assert sorted(p.name for p in shots.glob("*.png")) == ["findings.png", "paper_comparison.png", "table1.png"]
 
 
 def test_methods_of_the_study_are_registered(smoke_config):

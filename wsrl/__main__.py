@@ -72,7 +72,7 @@ def check_config(config: dict) -> None:
     def number(h: float) -> str:
         return f"{h:,.1f}" if h >= 10 else f"{h:.2f}"
 
-    print(f"cost model (README \"Runtimes\"): ~{number(sum(hours.values()))} core-hours: "
+    print(f"cost model (docs/runtimes.md): ~{number(sum(hours.values()))} core-hours: "
           + ", ".join(f"{rule} {number(h)}" for rule, h in hours.items()))
     for panel in grid.panels(config):  # what one panel's target builds: its expert, its env's baselines, its runs
         cut = grid.panel_config(config, panel)

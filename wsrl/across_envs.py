@@ -1,5 +1,5 @@
 """One verdict across envs: the claims' lines over every panel of the study at once (results/findings.md opens
-with them; README "Statistics").
+with them; docs/statistics.md).
 
 A panel (env x expert level x source) has 3-5 seeds; the paper's sentences are about "many environments". The
 field's practice for few seeds (Agarwal et al., NeurIPS 2021, "Deep RL at the edge of the statistical precipice")
@@ -7,7 +7,7 @@ aggregates across tasks: each run's score normalised per task, the interquartile
 middle 50% of every run's score, all tasks pooled) with a stratified bootstrap interval (runs resampled within
 each task), and the probability of improvement P(X > Y), the Mann-Whitney U of each task averaged over tasks.
 These are rliable's definitions, computed here with scipy (rliable 1.2 does not import beside pandas 3:
-README "Statistics"); tests/test_claims.py checks them on rliable's own documented examples.
+docs/statistics.md); tests/test_claims.py checks them on rliable's own documented examples.
 
 Scores. A run's max drop, max and final performance are taken as fractions of |R_0|, its panel's behavioural
 start (the one scale every panel has: Fetch and LunarLander have no TD3-from-scratch reference); a paired line
@@ -27,7 +27,7 @@ The intervals and tests follow statistics.method: student_t (the default) is Stu
 standard error (each run of each panel left out in turn: stratified for an IQM over the panels, N - K degrees of
 freedom; plain for an IQM over every pair, N - 1); the bootstrap methods use the stratified bootstrap (seeds
 resampled within each panel) and its percentile test. The stratified percentile bootstrap, rliable's interval,
-was measured to say "supported" in 7.5-9% of null studies per line at 3 seeds (README "Statistics"), so it is
+was measured to say "supported" in 7.5-9% of null studies per line at 3 seeds (docs/statistics.md), so it is
 not the default.
 """
 
@@ -40,8 +40,8 @@ import numpy as np
 import scipy.stats
 
 from wsrl import methods
-from wsrl.claims import (CCL, OTHER_BASES, REFERENCE, TODAY_METRICS, Finding, Group, Thresholds, claim_verdicts,
-                         decide_family)
+from wsrl.claims import (CCL, OTHER_BASES, REFERENCE, SUPPORTED, TODAY_METRICS, Finding, Group, Thresholds,
+                         claim_verdicts, decide_family, policy_drop_ratio)
 from wsrl.metrics import outcomes
 from wsrl.statistics import STUDENT_T, Estimates, Intervals, probability_greater, t_ppf
 
@@ -239,18 +239,20 @@ def across_envs_findings(panels: dict[tuple, list[Group]], thresholds: Threshold
             mine_groups = [Group(base, math.nan, s, c) for (_, _, _, s), c in zip(pairs, mine)]
             their_groups = [Group(REFERENCE, math.nan, s, c) for (_, _, _, s), c in zip(pairs, theirs)]
 
-            drops_of_base, drops_of_td3 = relative_drops(mine_groups), relative_drops(their_groups)
+            # each panel's ratio of policy-phase drops as the panel's h line reads it (unclipped, seeds paired),
+            # their IQM over the panels; decided only where the across-envs a holds (as a panel's h and a)
+            def ratio(index, mine=mine_groups, theirs=their_groups):
+                per_panel = [policy_drop_ratio(g.curves, r.curves, i) for g, r, i in zip(mine, theirs, index)]
+                return iqm(np.stack(per_panel, axis=-1), axis=-1)
 
-            def ratio(index, a=drops_of_base, b=drops_of_td3):
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    return a(index) / b(index)
-
-            e = _estimate([len(s) for *_, s in pairs], ratio, method, resamples, rng(f"h-ratio|{base}"),
-                          confidence)
+            severe_here = a is not None and a.verdict == SUPPORTED
+            e = (_estimate([len(s) for *_, s in pairs], ratio, method, resamples, rng(f"h-ratio|{base}"), confidence)
+                 if severe_here else None)
             for threshold, expected, side in ((keeps, ">", "not much milder"), (1.0 / keeps, "<", "not much deeper")):
-                lines.append(_line("h", pairs[0][1], f"ratio of its IQM relative drop to WS-TD3's, paired panels "
-                                                     f"({side})", e,
-                                   threshold, expected, [p for p, *_ in pairs]))
+                lines.append(_line("h", pairs[0][1], f"IQM over the panels of the ratio of its policy-phase drop to "
+                                                     f"WS-TD3's, paired panels ({side})", e, threshold, expected,
+                                   [p for p, *_ in pairs], "" if severe_here else
+                                   "WS-TD3's drop is not severe across envs (claim a): a ratio to it says nothing"))
         for line in lines:
             decide_family([line], level, 2, None)
         out += lines

@@ -4,7 +4,7 @@
     from wsrl import api
     study = api.load_study(".")                     # curves, run_metrics, summary, comparisons, findings
     curves = api.prepare_curves(my_frame, step="global_step", return_="episodic_return", method="ws_td3")
-    api.run_metrics(curves, policy_start=50_000)   # one row per run (README "Metrics")
+    api.run_metrics(curves, policy_start=50_000)   # one row per run (docs/metrics.md)
     api.summarise(curves, policy_start=50_000)     # one row per method x α: the mean curve's metrics, intervals
     api.findings(curves, policy_start=50_000)      # the paper's claims, as results/findings.parquet has them
 
@@ -41,7 +41,7 @@ class CurveError(ValueError):
 
 @dataclass
 class Study:
-    """A built study's tables (README "Outputs"); a table the study has not built yet is None."""
+    """A built study's tables (docs/outputs.md); a table the study has not built yet is None."""
 
     directory: Path
     config: dict  # the resolved config aggregate ran with
@@ -166,7 +166,7 @@ def summarise(curves: pd.DataFrame, policy_start: int | dict[str, int], **settin
 def findings(curves: pd.DataFrame, policy_start: int | dict[str, int], **settings) -> pd.DataFrame:
     """The paper's claims on these curves, as results/findings.parquet has them: each panel (env x level x source)
     with a ws_td3 group, and across envs. Method names are the study's (ws_td3, ws_td3_q, ccl_pqd, ppo_ws, ...:
-    README "Methods"), since each claim names the methods it compares. `settings`: any of DEFAULTS."""
+    docs/methods.md), since each claim names the methods it compares. `settings`: any of DEFAULTS."""
     from wsrl import methods
     from wsrl.stages.findings import findings as study_findings
 

@@ -1,4 +1,4 @@
-"""The paper's claims and the rules that test them (results/findings.md; README "Statistics").
+"""The paper's claims and the rules that test them (results/findings.md; docs/statistics.md).
 
 Each claim quotes the sentence of the paper it tests and states its rule. A rule is a one-sided
 test on the paper's side of a threshold at level (1 - confidence) / 2, on an interval over seeds
@@ -46,11 +46,12 @@ CLAIMS = {
                 "\"Degradation is less severe when Q-net and/or buffer is loaded along with the actor\" (Fig 1)",
                 "the fraction of WS-TD3's drop that ws_td3_q (ws_td3_qbuf) removes is above 0, each on its own "
                 "(each mean curve's drop from its lowest evaluation after the policy phase starts, not clipped at "
-                "m_0: a curve that never dips removes more than all of it; seeds paired)"),
+                "m_0: a curve that never dips removes more than all of it; seeds paired); decided only where claim "
+                "a holds on the same data (no degradation, nothing to make less severe)"),
     "b2": Claim("the expert's critic (and buffer) removes most of the drop",
                 "\"Why then does training with Q_β lead to stable policy updates whereas Q_NL results in severe "
                 "degeneration in policy performance?\" (section 3.3)",
-                "the fraction of WS-TD3's drop removed is above {most_of_the_drop:g}"),
+                "the fraction of WS-TD3's drop removed is above {most_of_the_drop:g} (as b1 reads it, where a holds)"),
     "c": Claim("CCL-PQD drops less than WS-TD3",
                "\"While CCL-PQD does not always achieve the highest maximum and average reward, it still "
                "eliminates or significantly reduces degradation.\" (section 6)",
@@ -86,7 +87,8 @@ CLAIMS = {
                "same fundamental core, like SAC and DDPG, exhibit similar degradation.\" (section 3)",
                "for each of ws_ddpg and ws_sac (wsrl.bases), three lines, each its own test (the claim is their "
                "conjunction): its max drop under claim a's rule (below -{severe_drop:g} of abs(m_0)), and the ratio "
-               "of its mean curve's drop to WS-TD3's (as claim b1 reads them; seeds paired, resampled jointly) "
+               "of its mean curve's policy-phase drop to WS-TD3's (as claim b1 reads them; seeds paired, resampled "
+               "jointly) "
                "above 1 - "
                "{most_of_the_drop:g} and below 1 / (1 - {most_of_the_drop:g}): similar, neither much milder nor much "
                "deeper. The ratio lines are decided only where claim a holds (a ratio to a drop that is not severe "
@@ -187,7 +189,7 @@ def relative_drop(ws: Group, intervals: Intervals, key: str) -> Estimates:
     return intervals.estimate(ws.n, statistic, key)
 
 
-def _policy_drop_ratio(mine: GroupCurves, reference: GroupCurves, index) -> np.ndarray:
+def policy_drop_ratio(mine: GroupCurves, reference: GroupCurves, index) -> np.ndarray:
     """Mine's policy-phase drop over the reference's (GroupCurves.policy_drops, unclipped), NaN where the
     reference's mean curve does not dip below its start (no drop to remove)."""
     theirs = reference.policy_drops(index)[1]
@@ -198,13 +200,13 @@ def _policy_drop_ratio(mine: GroupCurves, reference: GroupCurves, index) -> np.n
 def drop_removed(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, key: str) -> Estimates:
     """1 - (mine's policy-phase drop) / (the reference's), of the mean curves, seeds paired (same order) and
     resampled jointly: above 1 where mine stays above its start."""
-    return intervals.estimate(mine.n, lambda index: np.stack([1.0 - _policy_drop_ratio(mine, reference, index)]), key)
+    return intervals.estimate(mine.n, lambda index: np.stack([1.0 - policy_drop_ratio(mine, reference, index)]), key)
 
 
 def drop_ratio(mine: GroupCurves, reference: GroupCurves, intervals: Intervals, key: str) -> Estimates:
     """(mine's policy-phase drop) / (the reference's), seeds paired (same order) and resampled jointly:
     1 - drop_removed (h, "similar degradation")."""
-    return intervals.estimate(mine.n, lambda index: np.stack([_policy_drop_ratio(mine, reference, index)]), key)
+    return intervals.estimate(mine.n, lambda index: np.stack([policy_drop_ratio(mine, reference, index)]), key)
 
 
 def paired_difference(mine: GroupCurves, reference: GroupCurves, metrics: list[str], intervals: Intervals,
@@ -385,7 +387,7 @@ def _methods(lines: list[Finding]) -> list[str]:
 
 def claim_verdicts(lines: list[Finding], level: float) -> list[Finding]:
     """One verdict per claim of the panel (per base for h, per baseline for i), from its lines, each with the
-    family it controls (README "Statistics"): a single test stands for itself; "for some α" (c) is supported when
+    family it controls (docs/statistics.md): a single test stands for itself; "for some α" (c) is supported when
     a Holm-corrected line is and contradicted when every line is; "for every α" (e) and the conjunctions (b1, b2,
     f, h) are supported when every line is and contradicted when one is, Holm over the other side; the front
     (d, and i's) is its own test; i per baseline is supported when, on each of its three metrics, some CCL-PQD α
@@ -486,7 +488,7 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
         estimate = (drop_ratio(pairs[1], pairs[2], intervals, f"h-ratio|{key}|{g.label}")
                     if pairs is not None and a.verdict == SUPPORTED else None)
         for threshold, expected, side in ((keeps, ">", "not much milder"), (1.0 / keeps, "<", "not much deeper")):
-            ratio = f"ratio of its max drop to WS-TD3's ({side})"  # within [1 - m, 1 / (1 - m)]
+            ratio = f"ratio of its policy-phase drop to WS-TD3's ({side})"  # within [1 - m, 1 / (1 - m)]
             if pairs is None:
                 lines.append(_no_evidence("h", g, ratio, threshold, expected, "no pair of complete runs",
                                           _left_out(g, ws)))
@@ -504,15 +506,21 @@ def _panel_findings(groups, percentile_differences, thresholds, intervals, min_s
             ((("b1", 0.0, ">"), ("b2", thresholds.most_of_the_drop, ">")), ("ws_td3_q", "ws_td3_qbuf"), None),
             ((("e", thresholds.not_reduced_margin, "<"),), ("bc_q_penalty",), "contradict")):
         families = {claim: [] for claim, *_ in claim_thresholds}
+        # b1 and b2 presuppose the degradation: decided only where claim a holds on the same data (a fixed
+        # sequence, a first, as h's ratio lines); e reads a reduction of whatever drop WS-TD3 has
+        gated = correct is None and a.verdict != SUPPORTED
         for g in (g for g in groups if g.method in names):
             pairs = pairs_with(ws, g)
-            estimate = None if pairs is None else drop_removed(pairs[1], pairs[2], intervals, f"drop|{key}|{g.label}")
+            estimate = (None if pairs is None or gated else
+                        drop_removed(pairs[1], pairs[2], intervals, f"drop|{key}|{g.label}"))
             for claim, threshold, expected in claim_thresholds:
                 quantity = "fraction of WS-TD3's drop removed"
+                why = ("no pair of complete runs" if pairs is None else
+                       "WS-TD3's drop is not severe here (claim a): no degradation to make less severe")
                 families[claim].append(
-                    _no_evidence(claim, g, quantity, threshold, expected, "no pair of complete runs",
-                                 _left_out(g, ws)) if estimate is None else
-                    Finding(claim, g, quantity, estimate, threshold, expected, "fraction removed", _left_out(g, ws)))
+                    _no_evidence(claim, g, quantity, threshold, expected, why, _left_out(g, ws)) if estimate is None
+                    else Finding(claim, g, quantity, estimate, threshold, expected, "fraction removed",
+                                 _left_out(g, ws)))
         for family in families.values():
             decide_family(family, level, min_seeds, correct)
             out += family

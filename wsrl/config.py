@@ -336,6 +336,11 @@ def _check_semantics(config: dict) -> None:
         if not pre_policy < step <= phases["total_steps"]:
             problems.append(f"config.diagnostics.checkpoint_steps[{i}]: {step} is not in the policy phase "
                             f"({pre_policy}, {phases['total_steps']}]")
+    if config["tensorboard"]:
+        from wsrl.tensorboard import missing_package
+
+        if missing_package():
+            problems.append(f"config.tensorboard: true, but {missing_package()}")
     if problems:
         raise ConfigError("invalid config:\n  " + "\n  ".join(problems))
 
@@ -346,6 +351,15 @@ def load(paths: list[str | Path]) -> dict:
 
 def digest(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:12]
+
+
+NUMBERLESS_KEYS = ("tensorboard",)  # settings that change no number of the study (what else a run writes)
+
+
+def numbers_digest(config: dict) -> str:
+    """The digest of what the study's numbers depend on: the config without NUMBERLESS_KEYS (a reference
+    rebuilt with TensorBoard files on is still the same study)."""
+    return digest({k: v for k, v in config.items() if k not in NUMBERLESS_KEYS})
 
 
 def dump_resolved(config: dict, directory: str | Path) -> Path:

@@ -6,7 +6,7 @@ description: >
   declared next to its code.
 type: object
 additionalProperties: false
-required: [device, torch_threads, precision, seeds, sources, behaviour, phases, evaluation, divergence, resume, statistics, metrics,
+required: [device, torch_threads, precision, tensorboard, seeds, sources, behaviour, phases, evaluation, divergence, resume, statistics, metrics,
            findings, td3, sac, demonstrations, bc, envs, methods, diagnostics, resources]
 definitions:
   positive_int: {type: integer, minimum: 1}
@@ -27,9 +27,15 @@ properties:
   precision:
     description: >
       matrix products of the warm-start runs' policy phase: fp32, or bf16 (autocast, fp32 master weights,
-      gradients, optimiser state, losses and targets; opt-in, README "Benchmarks": the equivalence study says
+      gradients, optimiser state, losses and targets; opt-in, docs/benchmarks.md: the equivalence study says
       whether the study's claims may rest on it). Experts, BC, pretrainings and diagnostics run fp32.
     enum: [fp32, bf16]
+  tensorboard:
+    description: >
+      also write each run's evaluation rows as TensorBoard scalars under <run dir>/tensorboard/ while it trains
+      (`tensorboard --logdir data/`); needs the `tensorboard` extra. The curve files stay the record: turning
+      it on or off reruns nothing.
+    type: boolean
   seeds:
     description: seeds of every warm-start run and of the TD3-from-scratch baseline
     type: array
@@ -44,7 +50,7 @@ properties:
     uniqueItems: true
   behaviour:
     description: >
-      behavioural policies from outside the study (README "Your own behavioural policy"), by source name: an env
+      behavioural policies from outside the study (docs/own-policy.md), by source name: an env
       lists a name in its `sources` to run warm starts from it. `dataset`: behaviour cloning on a Minari dataset;
       `actor`: a state dict of wsrl's actor (obs -> action) used as π_β directly.
     type: object
@@ -92,7 +98,7 @@ properties:
             env: {type: string, description: the env of config.envs whose runs start from it}
             file: {type: string, description: "a torch file holding {actor: <state dict of wsrl.nets.Actor>} or the state dict itself"}
   phases:
-    description: warm-start run phases (README "The protocol"); steps are environment steps from the run's start
+    description: warm-start run phases (docs/protocol.md); steps are environment steps from the run's start
     type: object
     additionalProperties: false
     required: [collection_steps, critic_only_steps, total_steps]
@@ -108,7 +114,7 @@ properties:
       every_steps: {$ref: "#/definitions/positive_int"}
       episodes: {$ref: "#/definitions/positive_int"}
   divergence:
-    description: what a run does at its first non-finite loss or parameter (README "When things go wrong")
+    description: what a run does at its first non-finite loss or parameter (docs/troubleshooting.md)
     type: object
     additionalProperties: false
     required: [check_every, on_divergence]
@@ -120,7 +126,7 @@ properties:
         description: "fail: the job fails naming run, step and quantity; record: the run ends there, its curve has diverged_at"
         enum: [fail, record]
   resume:
-    description: a long run's saved state, to continue after a kill (README "Running on a cluster")
+    description: a long run's saved state, to continue after a kill (docs/cluster.md)
     type: object
     additionalProperties: false
     required: [every_steps, keep_finished]
@@ -132,7 +138,7 @@ properties:
         description: a finished TD3-loop run (warm start, from-scratch baseline) keeps its final state, so that raising phases.total_steps continues it instead of training it again (disk - the run's replay buffer)
         type: boolean
   resources:
-    description: what each job asks a scheduler for (README "Running on a cluster"); the cost model is wsrl/resources.py
+    description: what each job asks a scheduler for (docs/cluster.md); the cost model is wsrl/resources.py
     type: object
     additionalProperties: false
     required: [safety_factor, min_runtime_minutes]
@@ -159,7 +165,7 @@ properties:
         type: integer
         minimum: 2
   metrics:
-    description: definitions behind the tables (README "Metrics")
+    description: definitions behind the tables (docs/metrics.md)
     type: object
     additionalProperties: false
     required: [final_evaluations]
@@ -168,7 +174,7 @@ properties:
         description: final performance is the mean of a run's last this many evaluations (of its policy phase)
         $ref: "#/definitions/positive_int"
   findings:
-    description: thresholds of the rules of results/findings.md (README "Statistics")
+    description: thresholds of the rules of results/findings.md (docs/statistics.md)
     type: object
     additionalProperties: false
     required: [severe_drop, most_of_the_drop, not_reduced_margin]
@@ -236,10 +242,10 @@ properties:
       log_std_min: {type: number}
       log_std_max: {type: number}
       initial_log_std:
-        description: log σ of the warm-started Gaussian at step 0, in every state (README "Methods" measures it)
+        description: log σ of the warm-started Gaussian at step 0, in every state (docs/methods.md measures it)
         type: number
       initial_temperature:
-        description: the temperature α at step 0 of a warm start (README "Methods" measures it)
+        description: the temperature α at step 0 of a warm start (docs/methods.md measures it)
         $ref: "#/definitions/positive_number"
       scratch_initial_temperature:
         description: the temperature α at step 0 of SAC from scratch (method sac; CleanRL's 1)

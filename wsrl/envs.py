@@ -1,7 +1,7 @@
 """Environment factory: MuJoCo v5 locomotion and Fetch v4 manipulation tasks.
 
 Fetch observations are dicts; the agent sees `observation` concatenated with
-`desired_goal` (README "The protocol"), with the sparse reward and 100-step episodes.
+`desired_goal` (docs/protocol.md), with the sparse reward and 100-step episodes.
 """
 
 from __future__ import annotations

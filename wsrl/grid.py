@@ -226,7 +226,7 @@ def expert_seeds(config: dict, env: str) -> list[int]:
 
 
 def expert_seed(config: dict, env: str) -> int | None:
-    """The first candidate seed (the expert's seed unless it cannot reach a level: README "Experts")."""
+    """The first candidate seed (the expert's seed unless it cannot reach a level: docs/protocol.md ("Experts"))."""
     seeds = expert_seeds(config, env)
     return seeds[0] if seeds else None
 
@@ -397,7 +397,7 @@ def study_runs(config: dict, env: str | None = None) -> list[RunKey]:
 @dataclass(frozen=True)
 class Panel:
     """One env x expert level x behavioural source: the unit of the paper's figures, Table I's blocks and the
-    claims' verdicts. Its results are built as soon as its own runs exist (README "Results per panel")."""
+    claims' verdicts. Its results are built as soon as its own runs exist (docs/running.md ("Results per panel"))."""
 
     env: str
     level: str

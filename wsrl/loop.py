@@ -1,6 +1,6 @@
 """The off-policy training loop shared by expert training, critic pretraining and warm-start runs.
 
-A run is a sequence of phases over environment steps (README "The protocol"):
+A run is a sequence of phases over environment steps (docs/protocol.md):
   collection   [0, collection_end)            act, fill the buffer, no updates
   critic_only  [collection_end, critic_end)   critic updates, actor frozen
   policy       [critic_end, total)            critic and delayed actor updates
@@ -89,6 +89,7 @@ class OffPolicyRun:
         self.obs = None
         self.resume: Resume | None = None  # saves the run's state on schedule and on SIGTERM
         self.stage_state: Callable[[], dict] = dict  # what the stage adds to a saved state
+        self.curve_log = None  # wsrl.tensorboard.CurveLog when config.tensorboard is on
 
     # --- environment ----------------------------------------------------------------------------
     def reset_env(self, stream: int) -> None:
@@ -150,6 +151,8 @@ class OffPolicyRun:
                              alpha_effective=self.agent.current_alpha(),
                              q_action_grad_norm=self._action_gradient_norm())
         self.rows.append(row)
+        if self.curve_log is not None:
+            self.curve_log.write(self.rows)
         self.agent.end_evaluation(row)
         elapsed = time.perf_counter() - self.started
         done = self.step - self.started_step

@@ -1,6 +1,6 @@
 """Study metrics: per run, per group (with bootstrap intervals over seeds), and paired by seed.
 
-Definitions (README "Metrics"):
+Definitions (docs/metrics.md):
   m_t              mean over seeds of the evaluation return at evaluation t (steps every seed has)
   max drop         -(m_0 - min_t m_t), so 0 is best and more negative is worse
   max performance  max_t m_t
@@ -90,7 +90,7 @@ OUTCOMES = ("min_return", "max_return", "avg_return", "max_drop", "max_performan
 
 
 def run_metrics(run: pd.DataFrame, policy_start: int, final_evaluations: int) -> dict:
-    """The metrics of one run's own curve (README "Metrics"); `policy_start` is its first policy step.
+    """The metrics of one run's own curve (docs/metrics.md); `policy_start` is its first policy step.
 
     A run that diverged (diverged_at set) keeps its identity, R_0 and evaluation count; its outcome
     values are NaN and `recovered` is NA, so no table counts it as a drop of 0 or a recovery."""

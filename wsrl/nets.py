@@ -1,4 +1,4 @@
-"""Actor and twin critic of TD3 (README "The protocol": MLP 256-256, ReLU, tanh-bounded actor)."""
+"""Actor and twin critic of TD3 (docs/protocol.md: MLP 256-256, ReLU, tanh-bounded actor)."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ sets this study beside it:
 
 - identical mode (same config digest and same platform): the reproducibility promise, every run's curve
   equal bit for bit (wall-clock time aside);
-- agreement mode (otherwise, or --mode agreement): each group's run metrics (README "Metrics") tested
+- agreement mode (otherwise, or --mode agreement): each group's run metrics (docs/metrics.md) tested
   for a difference between the two studies' seeds, Welch's two-sided t test, Holm over every test of the
   comparison, so the chance that two studies of one distribution are flagged at all is at most the level
   (measured on simulated studies: benchmarks/reference_agreement.py);
@@ -50,7 +50,7 @@ OPTIONAL_FILES = ("comparisons.parquet", "paper_comparison.md", "paper_compariso
 COPIED_DIRS = {"figures": (".png",), "tables": (".md", ".csv", ".tex")}
 # A curve's columns that are not its numbers: the time a run took depends on the machine's load.
 NOT_COMPARED = ("wall_seconds",)
-# The run metrics agreement mode tests (README "Metrics").
+# The run metrics agreement mode tests (docs/metrics.md).
 METRICS = ("initial_return", "max_drop", "max_performance", "final_performance", "avg_return")
 DEFAULT_LEVEL = 0.05
 MODES = ("auto", "identical", "agreement")
@@ -177,7 +177,7 @@ def export(config: dict, name: str, out: str | None = None) -> None:
             "study": name,
             "commit": build_commit(commits),
             "stage_commits": commits,  # each results stage's, where one was rerun by a later commit
-            "config_digest": study_config.digest(config),
+            "config_digest": study_config.numbers_digest(config),
             "platform": platform_fingerprint(),
             "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
             "core_hours": round(hours, 3),
@@ -442,7 +442,7 @@ def compare(config: dict, reference: str | Path, mode: str = "auto", level: floa
         raise study_config.ConfigError(f"--significance {level}: a probability between 0 and 1")
     reference = Path(reference)
     provenance = load_provenance(reference)
-    here, digest = platform_fingerprint(), study_config.digest(config)
+    here, digest = platform_fingerprint(), study_config.numbers_digest(config)
     differing = [k for k in sorted(set(here) | set(provenance["platform"]))
                  if here.get(k) != provenance["platform"].get(k)]
     if digest != provenance["config_digest"]:

@@ -2,7 +2,7 @@
 
 A scheduler needs to know, before a job starts, how long it runs and how much memory it
 holds. Both are estimated from config and from measurements on this project's 2-core
-machine (1 torch thread, README "Running on a cluster"), then multiplied by
+machine (1 torch thread, docs/cluster.md), then multiplied by
 `resources.safety_factor`:
 
   runtime  = Σ over phases of steps × (update cost + env steps × env step cost + overhead)
@@ -30,7 +30,7 @@ ENV_STEP_SECONDS = {"HalfCheetah-v5": 50e-6, "Hopper-v5": 100e-6, "Ant-v5": 210e
 REFERENCE_DIMS, REFERENCE_HIDDEN, REFERENCE_BATCH = (17, 6), (256, 256), 256
 
 # Seconds per 1,000 policy-phase steps of each method on HalfCheetah-v5 at the reference sizes, measured
-# end to end (README "Runtimes": updates, acting, buffer, evaluation); the env's share is removed below.
+# end to end (docs/runtimes.md: updates, acting, buffer, evaluation); the env's share is removed below.
 POLICY_SECONDS_PER_1K = {"td3": 6.64, "ws_td3": 6.64, "ws_td3_q": 7.28, "ws_td3_qbuf": 7.34,
                          "bc_policy_penalty": 6.78, "grad_clip": 7.12, "lr_reduction": 7.33, "ccl_bc": 7.74,
                          "bc_q_penalty": 7.97, "perturbation": 8.00, "ccl_pqd": 8.44, "ppo_ws": 0.83,

@@ -15,7 +15,7 @@ evaluation, fork and resume are TD3's):
   * every `policy_frequency` critic updates the actor and the temperature take `policy_frequency` steps on
     the same batch; the critics' target follows them after every update; the actor has no target network
     (TD3's actor_target is kept, unused, so a checkpoint has TD3's layout).
-A warm start begins at σ = exp(initial_log_std) everywhere and α = initial_temperature (README "Methods":
+A warm start begins at σ = exp(initial_log_std) everywhere and α = initial_temperature (docs/methods.md:
 how both were measured); SAC from scratch (method `sac`) at CleanRL's α = 1, its log σ head as initialised,
 after `scratch_random_steps` uniform-random steps. A method on SAC changes `actor_gradient_terms`. The critics'
 backward pass is TD3's (by hand); the actor's and the temperature's are autograd's.
@@ -174,7 +174,7 @@ class SAC(TD3):
 
     def adopt_actor(self, module: nn.Module) -> None:
         raise ValueError("SAC's Gaussian takes π_β's network as its mean: a TorchScript actor has no network to "
-                         "take; give π_β as a state dict of wsrl's actor (README \"Your own behavioural policy\")")
+                         "take; give π_β as a state dict of wsrl's actor (docs/own-policy.md)")
 
     def load_state_dict(self, state: dict, source: str = "checkpoint") -> None:
         super().load_state_dict(state, source)

@@ -1,4 +1,4 @@
-"""Hand-written experts for the Fetch tasks (README "The protocol": scripted experts instead of TD3 ones).
+"""Hand-written experts for the Fetch tasks (docs/protocol.md: scripted experts instead of TD3 ones).
 
 Each is a stateless function of the flattened observation (observation ⊕ desired_goal).
 Fetch `observation` layout (25): grip_pos 0:3, object_pos 3:6, object_rel_pos 6:9,

@@ -239,6 +239,13 @@ def plot(config: dict) -> dict:
 
 
 @_canonical
+def panel(config: dict, cut: dict) -> dict:
+    """One panel's results (`cut`: the config cut to it, grid.panel_config): what its aggregate, findings, paper
+    comparison and figures read, of that panel only (another env's diagnostics change none of it)."""
+    return {"findings": findings(cut), "paper_comparison": paper_comparison(cut), "plot": plot(cut)}
+
+
+@_canonical
 def diagnostic_figures(config: dict) -> dict:
     """Figs 4, 5, 6 and 9 show the first configured diagnostics seed's episode, state and histograms."""
     seeds = config["diagnostics"]["seeds"]

@@ -1,7 +1,7 @@
 """Uncertainty over seeds: intervals, one-sided tests with Holm's correction, and the verdict rule.
 
 A value of the study is a function of the runs of a group (one per seed). Its interval is
-computed by one of four methods (config `statistics.method`, README "Statistics"):
+computed by one of four methods (config `statistics.method`, docs/statistics.md):
 
   student_t  (default) point ± t_{n-1} · se, with se the jackknife (leave-one-seed-out)
              standard error of the value, recomputed exactly as its point estimate is. For a

@@ -1,4 +1,4 @@
-"""Column schemas of the study's Parquet tables (documented in README.md)."""
+"""Column schemas of the study's Parquet tables (documented in docs/outputs.md)."""
 
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ SUMMARY = {
     **{f"{name}{suffix}": "float64" for name in SUMMARY_VALUES for suffix in ("", "_ci_low", "_ci_high")},
 }
 
-# One row per run, from its own curve (README "Metrics").
+# One row per run, from its own curve (docs/metrics.md).
 RUN_METRICS = {
     **RUN_IDENTITY,
     "diverged_at": "Int64",
@@ -140,7 +140,7 @@ PAPER_COMPARISON = {
 }
 
 
-# --- diagnostics (one set per env x expert level x source x seed; README "Diagnostics tables") ----------
+# --- diagnostics (one set per env x expert level x source x seed; docs/outputs.md ("Diagnostics tables")) ----------
 CRITICS = ("Q_NL", "Q_beta")  # the fresh critic after the critic-only phase; the expert's critic
 FROZEN_SETS = ("(s_β, π_β(s_β))", "(s_β, π_U(s_β))", "(s_U, π_β(s_β))", "(s_U, π_U(s_U))")  # Fig 9's inputs
 DIAGNOSED_IDENTITY = {"env": "string", "expert_level": "string", "source": "string", "seed": "int64"}

@@ -1,6 +1,6 @@
 """TD3 (Fujimoto et al., 2018), the base of every off-policy method in the study.
 
-Hyperparameters are the protocol's (README "The protocol"), read from config. A warm-start
+Hyperparameters are the protocol's (docs/protocol.md), read from config. A warm-start
 method subclasses `TD3` and overrides only what it changes:
   * `td_target(batch)`        the critic's regression target (critic-side methods);
   * `actor_loss(batch, a, q1)` the actor's loss as a function of its action a = π(s) and Q1(s, a);

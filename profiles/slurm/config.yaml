@@ -1,5 +1,5 @@
-# SLURM: `snakemake --profile profiles/slurm` (needs `pip install '.[slurm]'`; README "Running on
-# a cluster"). Partition and account come from the environment (WSRL_SLURM_PARTITION,
+# SLURM: `snakemake --profile profiles/slurm` (needs `pip install '.[slurm]'`; docs/cluster.md).
+# Partition and account come from the environment (WSRL_SLURM_PARTITION,
 # WSRL_SLURM_ACCOUNT) or `--default-resources slurm_partition=... slurm_account=...`. Every
 # job's runtime, memory and CPUs come from the rules (wsrl/resources.py).
 executor: slurm

@@ -4,7 +4,7 @@ import re
 
 
 rule aggregate:
-    """Every run -> results/{curves,summary,run_metrics,comparisons}.parquet (README "Outputs")."""
+    """Every run -> results/{curves,summary,run_metrics,comparisons}.parquet (docs/outputs.md)."""
     input:
         [key.curve for key in grid.study_runs(STUDY)],
     output:
@@ -43,8 +43,8 @@ rule aggregate_env:
 
 
 # One rule per panel (its figures depend on the methods it runs): `snakemake -j2
-# results/panels/<env>/<level>/<source>/tables/table1.md` builds one panel from its own runs (README
-# "Results per panel"); `snakemake --keep-going` builds every panel it can.
+# results/panels/<env>/<level>/<source>/tables/table1.md` builds one panel from its own runs
+# (docs/running.md, "Results per panel"); `snakemake --keep-going` builds every panel it can.
 for PANEL in grid.panels(STUDY):
     rule:
         name:
@@ -57,7 +57,7 @@ for PANEL in grid.panels(STUDY):
             grid.panel_outputs(STUDY, PANEL),
             config=grid.recorded_config(PANEL.files.directory),
         params:
-            settings=settings.aggregate(STUDY),
+            settings=settings.panel(STUDY, grid.panel_config(STUDY, PANEL)),
             env=PANEL.env,  # the shell command is formatted when the job runs, after the loop: from params
             level=PANEL.level,
             source=PANEL.source,
@@ -131,7 +131,7 @@ rule plot:
 
 
 rule compare_reference:
-    """This study beside the shipped reference/<name>/ (README "Reference results"):
+    """This study beside the shipped reference/<name>/ (docs/reproducibility.md ("Reference results")):
     `snakemake -j2 results/reference/<name>.md`. Identical where the config and platform are the reference's,
     else agreeing within the seeds' spread; the job fails when the study differs, its log holding the report."""
     input:

@@ -6,7 +6,7 @@ an entry under `methods:` in the config; nothing else.
 
 A method from outside the package: an installed distribution that declares an entry point in the group
 `wsrl.methods` naming its Method (`[project.entry-points."wsrl.methods"] my_method = "my_pkg.my_method:METHOD"`,
-README "Your own method"); the registry checks it exactly as an in-tree one.
+docs/own-method.md); the registry checks it exactly as an in-tree one.
 """
 
 from __future__ import annotations

@@ -10,8 +10,8 @@ PPO from the first step of the policy phase on. Rollouts end at the phase bounda
 rollout that ends at the first policy step (collected by the unchanged behavioural policy,
 hence on-policy) gives the first policy update, and the learning rate is annealed over the
 policy phase only. Value clipping is an option (`clip_value_loss`): at 0.2 on unscaled MuJoCo
-returns it lets V move about 0.2 per sample and rollout, so V cannot fit its targets (README
-"Methods"). Evaluation is deterministic (the mean). Time-limit truncations bootstrap from
+returns it lets V move about 0.2 per sample and rollout, so V cannot fit its targets
+(docs/methods.md). Evaluation is deterministic (the mean). Time-limit truncations bootstrap from
 V(final observation); only terminations end returns.
 
 This is not a TD3 variant: the method supplies its own `runner`.

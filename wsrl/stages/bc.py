@@ -1,4 +1,4 @@
-"""Stage `bc`: behaviour cloning on the demonstrations (README "The protocol"), or on a dataset source.
+"""Stage `bc`: behaviour cloning on the demonstrations (docs/protocol.md), or on a dataset source.
 
 A deterministic actor of the TD3 architecture regresses the demonstrated actions (MSE),
 Adam with lr `bc.lr`, batch `bc.batch_size`, `bc.steps` steps (an env may override:

@@ -23,7 +23,7 @@ from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, file_sha256, load_torch, save_yaml
 from wsrl.loop import OffPolicyRun, Phases
 from wsrl.nets import Actor
-from wsrl.resume import differences
+from wsrl.resume import Resume, differences
 from wsrl.td3 import TD3
 
 
@@ -79,6 +79,24 @@ def new_off_policy_run(config: dict, env_id: str, seed: int, agent: TD3, env, ph
     return OffPolicyRun(agent, env, buffer, phases, Evaluator.for_run(config, env_id, seed), seed,
                         config["evaluation"]["every_steps"], label=label,
                         check_every=config["divergence"]["check_every"])
+
+
+def attach_resume(config: dict, run: OffPolicyRun, resume: Resume) -> None:
+    """Continue `run` from its saved state, if it is the run's own, and let it save on schedule and on SIGTERM
+    (and, with config.tensorboard, log its evaluations beside its outputs)."""
+    saved = resume.start(run.buffer)
+    if saved is not None:
+        run.restore(saved, str(resume.state_path))
+    run.resume = resume
+    attach_curve_log(config, run, resume.directory.parent)
+
+
+def attach_curve_log(config: dict, run: OffPolicyRun, directory: str | Path) -> None:
+    """With config.tensorboard on, the run's evaluations also go to <directory>/tensorboard/ as they happen."""
+    if config["tensorboard"]:
+        from wsrl.tensorboard import CurveLog
+
+        run.curve_log = CurveLog(directory)
 
 
 def handle_divergence(config: dict, diverged: Diverged) -> int:

@@ -167,8 +167,8 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
              f"are supported when every line is (an intersection-union test, no correction) and contradicted when "
              f"one line is, Holm over their other side; the Pareto front (d, and i's) is one intersection-union "
              f"test of non-dominance, Holm over CCL-PQD's α; claim i's lines are one family per panel, Holm on both "
-             f"sides. A line's value comes with its {s['confidence']:.0%} interval over seeds ({s['method']}: README "
-             f"\"Statistics\"); a line is **supported** when a one-sided test on the paper's side of the rule's "
+             f"sides. A line's value comes with its {s['confidence']:.0%} interval over seeds ({s['method']}: "
+             f"docs/statistics.md); a line is **supported** when a one-sided test on the paper's side of the rule's "
              f"threshold rejects at level {level:.3g} after its family's correction (for a single test with "
              f"student_t or percentile: the interval lies wholly on the paper's side), **contradicted** when the "
              f"test on the other side does, **inconclusive** otherwise, with fewer than {s['min_seeds']} seeds, or "
@@ -184,7 +184,7 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
     if config["precision"] != "fp32":
         # bf16 is offered for speed only as far as it is measured equivalent, and that is not yet measured.
         lines += [f"**precision: {config['precision']}.** The warm-start runs' policy phase ran its matrix products "
-                  f"in {config['precision']}, which is not measured equivalent to fp32 (README \"Benchmarks\"): "
+                  f"in {config['precision']}, which is not measured equivalent to fp32 (docs/benchmarks.md): "
                   "these verdicts are this precision's, not tests of the paper's claims.", ""]
     if not (table["env"] == ACROSS).any():
         lines += ["**Across envs**: no line here (they need two panels or more; a panel's own findings have none: "
@@ -197,8 +197,8 @@ def markdown(table: pd.DataFrame, config: dict) -> str:
                   "interval and test from the runs resampled or left out within each panel (student_t: the stratified "
                   "jackknife's t; bootstrap methods: the stratified bootstrap); the probability of improvement beside "
                   "the paired "
-                  "lines (wsrl/across_envs.py). Their null and power are measured like the panels' (README "
-                  "\"Statistics\").",
+                  "lines (wsrl/across_envs.py). Their null and power are measured like the panels' "
+                  "(docs/statistics.md).",
                   "", "## The claims", ""]
     for claim_id, claim in CLAIMS.items():
         lines.append(f"* **{claim_id}: {claim.statement}.** Paper: {claim.quote}. Rule: {claim.rule.format(**values)}.")

@@ -64,7 +64,7 @@ def markdown(table: pd.DataFrame, confidence: float, method: str) -> str:
              f"seeds ({method}); \"in interval\" says whether the paper's value lies in it. † marks rows whose step "
              "budgets differ: the paper's runs last 1M steps, and a shorter run has seen less of its recovery, so "
              "its Max, Avg and risk values are not the paper's quantity. A row with diverged runs (seeds "
-             "`k diverged`) summarises the steps every seed has (README \"Outputs\"). The paper ran HalfCheetah-v3 "
+             "`k diverged`) summarises the steps every seed has (docs/outputs.md). The paper ran HalfCheetah-v3 "
              "(mujoco-py), the study HalfCheetah-v5.", "",
              "| env | expert | source | method | α | metric | paper (row) | study [interval] | seeds | in interval "
              "| budgets (paper / study) |",

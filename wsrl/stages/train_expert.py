@@ -29,8 +29,8 @@ from wsrl.divergence import Diverged
 from wsrl.io import save_parquet, save_torch
 from wsrl.loop import START_STREAM, OffPolicyRun, Phases
 from wsrl.resume import RESUME_DIR, Resume
-from wsrl.stages.common import (StageError, build_agent, handle_divergence, make_training_env, new_off_policy_run,
-                                record_config, setup_torch)
+from wsrl.stages.common import (StageError, attach_resume, build_agent, handle_divergence, make_training_env,
+                                new_off_policy_run, record_config, setup_torch)
 from wsrl.tables import curve_frame
 
 
@@ -122,10 +122,7 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
     resume = Resume(grid.expert_candidate_dir(env_id, level, seed),
                     settings.expert_candidate(config, env_id, level, seed), config["resume"]["every_steps"], label,
                     identity)
-    saved = resume.start(run.buffer)
-    if saved is not None:
-        run.restore(saved, str(resume.state_path))
-    run.resume = resume
+    attach_resume(config, run, resume)
 
     def progress() -> dict:
         return _progress(run.rows, target, plateau, run.eval_every, config["td3"]["random_steps"], min_gain)
@@ -220,10 +217,7 @@ def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
     job_settings = settings.scratch_baseline(config, env_id, method)
     resume = Resume(key.directory, job_settings, config["resume"]["every_steps"], label, identity,
                     extendable=("total_steps",))
-    saved = resume.start(run.buffer)
-    if saved is not None:
-        run.restore(saved, str(resume.state_path))
-    run.resume = resume
+    attach_resume(config, run, resume)
     diverged_at = None
     try:
         while run.step < total:

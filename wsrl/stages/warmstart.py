@@ -1,6 +1,6 @@
 """Stages `pretrain` and `warmstart`: one warm-start run, forked after its critic-only phase.
 
-A warm-start run (README "The protocol") has three phases: collection with the behavioural
+A warm-start run (docs/protocol.md) has three phases: collection with the behavioural
 actor plus exploration noise, critic-only updates, then policy updates as the method defines.
 `pretrain` runs the first two and saves everything the rest depends on (agent, optimiser
 and RNG states, buffer, evaluations). For every method that leaves those phases as
@@ -20,11 +20,11 @@ from wsrl import grid, methods, settings
 from wsrl.divergence import Diverged
 from wsrl.evaluation import Evaluator
 from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
-from wsrl.loop import FORK_STREAM, START_STREAM, OffPolicyRun, Phases
+from wsrl.loop import FORK_STREAM, START_STREAM, Phases
 from wsrl.resume import Resume
-from wsrl.stages.common import (StageError, behavioural_actor_path, build_agent, check_input, handle_divergence,
-                                load_behavioural_actor, make_training_env, new_off_policy_run, record_config,
-                                setup_torch, start_from_behaviour)
+from wsrl.stages.common import (StageError, attach_resume, behavioural_actor_path, build_agent, check_input,
+                                handle_divergence, load_behavioural_actor, make_training_env, new_off_policy_run,
+                                record_config, setup_torch, start_from_behaviour)
 from wsrl.tables import curve_frame
 
 
@@ -59,7 +59,7 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
         run.buffer.load_state_dict(expert_buffer, path)
         print(f"loaded {run.buffer.size} expert transitions from {path}", flush=True)
     run.reset_env(START_STREAM)
-    attach_resume(run, resume)
+    attach_resume(config, run, resume)
     diverged_at = None
     try:
         run.advance(run.phases.critic_only_end)
@@ -111,17 +111,13 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
                            resume.staged(Path(key.checkpoint(step)).name))
     resume.place({Path(key.checkpoint(step)).name: Path(key.checkpoint(step)) for step in steps})
     save_parquet(curve_frame(rows, key.identity, diverged_at), key.curve)
+    if runner is not None and config["tensorboard"]:  # a method with its own loop: its curve once it ends
+        from wsrl.tensorboard import CurveLog
+
+        CurveLog(key.directory).write(rows)
     record_config(key.directory, "warmstart", key.fields, config, settings=job_settings, inputs=resume.inputs)
     keep = config["resume"]["keep_finished"] and diverged_at is None  # (a diverged run does not go on)
     resume.finish(final.get("state"), final.get("buffer"), keep=keep)
-
-
-def attach_resume(run: OffPolicyRun, resume: Resume) -> None:
-    """Continue `run` from its saved state, if it is the run's own, and let it save on schedule and on SIGTERM."""
-    saved = resume.start(run.buffer)
-    if saved is not None:
-        run.restore(saved, str(resume.state_path))
-    run.resume = resume
 
 
 def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_checkpoint, resume: Resume,
@@ -150,7 +146,7 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
                              label=resume.label)
     run.load_state_dict(checkpoint["run"], source=path)
     run.reset_env(FORK_STREAM)
-    attach_resume(run, resume)
+    attach_resume(config, run, resume)
     for step in checkpoint_steps:
         staged = resume.staged(Path(key.checkpoint(step)).name).exists()
         if run.step < step or (run.step == step and not staged):  # a resumed run may have staged it already
