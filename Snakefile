@@ -43,8 +43,8 @@ rule all:
 
 # While the study is incomplete, results/partial/index.md says which panels are built (common.smk).
 onsuccess:
-    merge_panels(log)
+    merge_panels(failed=False)
 
 
 onerror:
-    merge_panels(log)
+    merge_panels(failed=True)

@@ -164,7 +164,7 @@ HC, PANELS = {HC5, HC30}, {HC5, HC30, FETCH, LANDER}
     (lambda c: c["diagnostics"].update(noise_samples=100), DIAGNOSTICS | HC),  # claim g's percentiles
     (lambda c: c["diagnostics"].update(checkpoint_steps=[1500]), {"warmstart"} | RESULTS | {"diagnostic_fig7"}
      | PANELS),
-    (lambda c: c["statistics"].update(resamples=400), RESULTS | PANELS),
+    (lambda c: c["statistics"].update(resamples=400), RESULTS | PANELS | {"diagnostic_fig7"}),  # Fig 7's band
     (lambda c: c["findings"].update(severe_drop=0.3), {"findings", "all"} | PANELS),
     (lambda c: c["metrics"].update(final_evaluations=2), RESULTS | PANELS),
     # min_seeds is a rule of the findings and of Fig 12's front, not of the intervals aggregate computes

@@ -245,14 +245,21 @@ def across_envs_findings(panels: dict[tuple, list[Group]], thresholds: Threshold
                 per_panel = [policy_drop_ratio(g.curves, r.curves, i) for g, r, i in zip(mine, theirs, index)]
                 return iqm(np.stack(per_panel, axis=-1), axis=-1)
 
-            severe_here = a is not None and a.verdict == SUPPORTED
+            # the gate: claim a's rule on WS-TD3 of the paired panels themselves (those the ratio reads)
+            a_paired = severe("a", [(p, r) for p, _, r, _ in pairs], f"h-a|{base}")
+            if a_paired is not None:
+                decide_family([a_paired], level, 2, None)
+            severe_here = a_paired is not None and a_paired.verdict == SUPPORTED
             e = (_estimate([len(s) for *_, s in pairs], ratio, method, resamples, rng(f"h-ratio|{base}"), confidence)
                  if severe_here else None)
+            why = ("WS-TD3's drop is not severe across these panels (claim a's rule on them): a ratio to it says "
+                   "nothing" if not severe_here else
+                   "" if np.isfinite(e.point).all() else
+                   "on some panel WS-TD3's mean curve does not dip after the policy starts: no ratio there")
             for threshold, expected, side in ((keeps, ">", "not much milder"), (1.0 / keeps, "<", "not much deeper")):
                 lines.append(_line("h", pairs[0][1], f"IQM over the panels of the ratio of its policy-phase drop to "
                                                      f"WS-TD3's, paired panels ({side})", e, threshold, expected,
-                                   [p for p, *_ in pairs], "" if severe_here else
-                                   "WS-TD3's drop is not severe across envs (claim a): a ratio to it says nothing"))
+                                   [p for p, *_ in pairs], why))
         for line in lines:
             decide_family([line], level, 2, None)
         out += lines

@@ -429,6 +429,9 @@ def panel_config(config: dict, panel: Panel) -> dict:
     entry["sources"] = [panel.source]
     if panel.source in INTERNAL_SOURCES and has_td3_expert(config, panel.env):
         entry["expert"]["levels"] = [level_value(config, panel.env, panel.level)]
+    elif panel.source not in INTERNAL_SOURCES:  # runs from a config.behaviour source use no expert of the env
+        entry["expert"] = {"kind": "none"}
+        entry.pop("level_methods", None)
     cut["diagnostics"]["envs"] = [env for env in config["diagnostics"]["envs"] if env == panel.env]
     return cut
 
@@ -438,12 +441,6 @@ def panel_outputs(config: dict, panel: Panel) -> list[str]:
     files, cut = panel.files, panel_config(config, panel)
     return [*files.aggregates, *files.pages, files.findings, files.paper_comparison,
             *[files.figure(name) for name in figure_names(cut)], *[files.table_one(fmt) for fmt in TABLE_FORMATS]]
-
-
-def panel_targets(config: dict, panel: Panel) -> list[str]:
-    """Everything of one panel: its results and its diagnostics' figures (Figs 4, 5, 6, 9)."""
-    return panel_outputs(config, panel) + [path for path in diagnostic_figure_paths(panel_config(config, panel))
-                                           if "fig7" not in path]  # Fig 7 compares the levels: study-wide
 
 
 def pretrain_id(method: str, alpha_tag: str) -> str | None:
@@ -531,8 +528,8 @@ def diagnostic_figure_paths(config: dict) -> list[str]:
 
 # --- results ------------------------------------------------------------------------------------------------
 def _runs(config: dict, *names: str) -> bool:
-    """True when the config runs every one of `names` (each on some env)."""
-    return set(names) <= {m for env in config["envs"] for m in env_methods(config, env)}
+    """True when the config runs every one of `names` (each on some env, level and source)."""
+    return set(names) <= {key.method for key in study_runs(config)}
 
 
 # Figure name -> whether the config has what it compares (the drawing is in wsrl.stages.plot).

@@ -254,5 +254,6 @@ def diagnostic_figures(config: dict) -> dict:
 
 @_canonical
 def diagnostic_fig7(config: dict) -> dict:
-    """Fig 7 marks the first policy update."""
-    return {"policy_start": grid.policy_start(config, grid.REFERENCE_METHOD)}
+    """Fig 7 marks the phases and draws the configured band over seeds."""
+    return {"policy_start": grid.policy_start(config, grid.REFERENCE_METHOD),
+            "collection_steps": config["phases"]["collection_steps"], "statistics": _intervals(config)}

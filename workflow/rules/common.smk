@@ -76,12 +76,12 @@ def job_resources(rule):
 # While the study is incomplete (a target that is one panel, or `--keep-going` past a failed job),
 # results/partial/index.md says which panels are built and which are missing, with the built ones'
 # verdicts and Table I rows merged; once every result exists it is removed.
-def merge_panels(log):
+def merge_panels(failed):
     """Called at the end of every invocation that ran jobs (onsuccess, onerror in the Snakefile)."""
     from wsrl.stages import panel
 
     try:
-        done = panel.merge(STUDY)
+        done = panel.merge(STUDY, failed=failed)
     except Exception as error:  # the report of the partial state must not hide the run's own outcome
         done = f"results/partial/ not written: {error}"
     if done:

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pandas as pd
 
-from wsrl import grid
-from wsrl.io import load_parquet, save_text
+from wsrl import grid, settings
+from wsrl.io import CheckpointError, load_parquet, save_text
 from wsrl.stages import aggregate, diagnose, findings, paper_comparison, plot
-from wsrl.stages.common import StageError, record_config
+from wsrl.stages.common import StageError, record_config, recorded_settings
 from wsrl.tables import FINDINGS, SUMMARY, typed_frame
 
 
@@ -43,26 +43,48 @@ def run(config: dict, env: str, level: str, source: str) -> None:
     paper_comparison.write(cut, summary, files)
     plot.write(cut, curves, summary, files)
     record_config(files.directory, "panel", {"env": env, "level": level, "source": source, "runs": len(keys)},
-                  config)
+                  config, settings=settings.panel(config, cut))
     print(f"panel {panel}: {files.directory}", flush=True)
 
 
+def _current(outputs: list[str], inputs: list[str]) -> bool:
+    """Every output exists and none is older than an input (Snakemake's own rule for a file being up to date)."""
+    paths = [Path(p) for p in outputs]
+    if not all(p.is_file() for p in paths):
+        return False
+    stamps = [Path(p).stat().st_mtime for p in inputs if Path(p).is_file()]
+    return not stamps or min(p.stat().st_mtime for p in paths) >= max(stamps)
+
+
 def panel_state(config: dict, panel: grid.Panel) -> tuple[bool, list[str]]:
-    """(built, the curves of its runs that do not exist): built when every output of the panel stage exists."""
-    built = all(Path(path).is_file() for path in grid.panel_outputs(config, panel))
-    missing = [key.curve for key in grid.study_runs(grid.panel_config(config, panel)) if not Path(key.curve).is_file()]
+    """(built, the curves of its runs that do not exist): built when every output of the panel stage exists, is
+    newer than every run curve of the panel, and was made with this config's settings of the panel (a panel left
+    from an earlier build with other seeds or settings is not built)."""
+    cut = grid.panel_config(config, panel)
+    curves = [key.curve for key in grid.study_runs(cut)]
+    missing = [path for path in curves if not Path(path).is_file()]
+    recorded = Path(grid.recorded_config(panel.files.directory))
+    built = not missing and _current(grid.panel_outputs(config, panel), curves) and recorded.is_file()
+    if built:
+        try:
+            built = recorded_settings(recorded, "panel config") == settings.panel(config, cut)
+        except CheckpointError:
+            built = False
     return built, missing
 
 
 def study_complete(config: dict) -> bool:
-    return all(Path(path).is_file() for path in (*grid.aggregate_paths(), grid.FINDINGS, *grid.table_paths()))
+    """Every study-wide result exists and is newer than every run curve (they are made from the runs, beside the
+    panels, in any order)."""
+    inputs = [key.curve for key in grid.study_runs(config)]
+    return _current([*grid.aggregate_paths(), grid.FINDINGS, *grid.table_paths()], inputs)
 
 
-def merge(config: dict) -> str | None:
-    """results/partial/ from the built panels while the study is incomplete; removed once it is complete.
-    Returns what it did, for the log."""
+def merge(config: dict, failed: bool = False) -> str | None:
+    """results/partial/ from the built panels while the study is incomplete (always after a failed invocation);
+    removed once the study is complete. Returns what it did, for the log."""
     partial = Path(grid.PARTIAL_DIR)
-    if study_complete(config):
+    if not failed and study_complete(config):
         if partial.exists():
             shutil.rmtree(partial)
             return f"the study's results are complete: removed {partial}/"
