@@ -624,6 +624,16 @@ def test_the_report_shows_the_headline_pages_inline_in_a_browser(smoke_study, re
                 page.screenshot(path=str(shots / f"{Path(name).stem}.png"))
         browser.close()
     assert sorted(p.name for p in shots.glob("*.png")) == ["findings.png", "paper_comparison.png", "table1.png"]
+    with sync_playwright() as playwright:  # the figures are listed in the paper's order, not by file name
+        browser = playwright.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
+        page = browser.new_page(viewport={"width": 1400, "height": 900})
+        page.goto((tmp_path / "report" / "report.html").as_uri())
+        page.get_by_text("Figures (every env)", exact=True).click()
+        page.locator("td", has_text="Fig 12").first.wait_for(timeout=10_000)
+        listed = [t for t in page.locator("td").all_inner_texts() if t.startswith("Fig ")]
+        page.screenshot(path=str(shots / "figures.png"))
+        browser.close()
+    assert listed == sorted(listed) and listed[0] == "Fig 01" and listed[-1] == "Fig 12", listed
 
 
 def test_methods_of_the_study_are_registered(smoke_config):

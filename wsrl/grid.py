@@ -550,6 +550,14 @@ def todays_baselines() -> list[str]:
     return [name for name, method in methods.registry().items() if method.since_paper]
 
 
+def figure_label(name: str) -> dict[str, str]:
+    """The report's labels of a figure: its number zero-padded, so the report lists them in the paper's order
+    (fig1, fig2, ..., fig12; by file name fig10 and fig11 came before fig2)."""
+    number, _, rest = name.removeprefix("fig").partition("_")
+    return {"figure": f"Fig {int(number):02d}" + (" + today's baselines" if "todays" in rest else ""),
+            "shows": "CCL-PQD and today's baselines" if rest == "todays_baselines" else rest.replace("_", " ")}
+
+
 def figure_names(config: dict) -> list[str]:
     return [name for name, wanted in FIGURES.items() if wanted(config)]
 

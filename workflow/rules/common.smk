@@ -62,9 +62,10 @@ def fig7_inputs(wildcards):
             *[run.reference_run.curve for run in runs]]
 
 
-def reported(path, name, category, subcategory=None):
-    """An output shown in `snakemake --report`, with the caption workflow/report/<name>.rst."""
-    return report(path, caption=f"../report/{name}.rst", category=category, subcategory=subcategory)
+def reported(path, name, category, subcategory=None, labels=None):
+    """An output shown in `snakemake --report`, with the caption workflow/report/<name>.rst (labels: the report
+    lists a category's entries sorted by them, else by file name)."""
+    return report(path, caption=f"../report/{name}.rst", category=category, subcategory=subcategory, labels=labels)
 
 
 def job_resources(rule):

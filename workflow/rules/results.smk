@@ -116,7 +116,8 @@ rule plot:
     params:
         settings=settings.plot(STUDY),
     output:
-        [reported(grid.FIGURE.format(name=name), name, "Figures (every env)") for name in grid.figure_names(STUDY)],
+        [reported(grid.FIGURE.format(name=name), name, "Figures (every env)", labels=grid.figure_label(name))
+         for name in grid.figure_names(STUDY)],
         grid.table_paths(),
         reported(grid.html_twin(grid.TABLE_ONE.format(fmt="md")), "table1", "Table I"),
         config=grid.recorded_config(grid.FIGURES_DIR),
