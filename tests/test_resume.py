@@ -466,3 +466,27 @@ def test_tensorboard_files_hold_each_evaluation_once_after_a_kill_and_resume(smo
         assert [s.step for s in scalars] == rows["step"].tolist(), tag
         np.testing.assert_allclose([s.value for s in scalars], rows[column], rtol=1e-6)  # float32 in the file
     assert curve["phase"].iloc[0] == "collection" and events.Scalars("eval/return_mean")[0].step == 0
+
+
+def test_an_experts_tensorboard_files_outlive_its_candidate_seeds_state(expert_reference, tmp_path):
+    """An expert's candidate directories go once the expert is made; its event files are under the expert's own
+    directory (tensorboard/seed<s>/), each evaluation of its curve once, and the expert's numbers are the same
+    as without them (the key changes no number)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    config, reference = expert_reference
+    config = copy.deepcopy(config)
+    config["tensorboard"] = True
+    code, _, err = _finish(_stage(tmp_path, config, *EXPERT_ARGS))
+    assert code == 0, err
+    seed = grid.expert_seed(config, "HalfCheetah-v5")
+    assert not (tmp_path / grid.expert_candidate_dir("HalfCheetah-v5", "5", seed)).exists()
+    logs = tmp_path / grid.EXPERT_DIR.format(env="HalfCheetah-v5", level="5") / "tensorboard" / f"seed{seed}"
+    events = EventAccumulator(str(logs))
+    events.Reload()
+    curve = _curve(tmp_path / grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="5"))
+    assert [s.step for s in events.Scalars("eval/return_mean")] == curve["step"].tolist()
+    np.testing.assert_allclose([s.value for s in events.Scalars("eval/return_mean")], curve["return_mean"], rtol=1e-6)
+    pd.testing.assert_frame_equal(curve, _curve(reference / grid.EXPERT_CURVE.format(env="HalfCheetah-v5", level="5")))
+    for path in _expert_files("5"):
+        assert _content(tmp_path / path) == _content(reference / path), path

@@ -679,3 +679,20 @@ def test_the_api_loads_the_built_studys_tables(smoke_study, smoke_config):
     policy_starts = {m: grid.policy_start(smoke_config, m) for m in study.curves["method"].unique()}
     again = api.run_metrics(study.curves, policy_starts, smoke_config["metrics"]["final_evaluations"])
     pd.testing.assert_frame_equal(again, study.run_metrics)
+
+
+def test_the_api_loads_one_panels_results_and_a_shipped_reference(smoke_study, smoke_config):
+    """A first day has one panel built before the study: load_study reads a panel's directory (and a reference's)
+    as it reads a study's results/."""
+    from wsrl import api
+
+    panel = grid.panels(smoke_config)[2]
+    study = api.load_study(smoke_study / panel.files.directory)
+    for name in ("curves", "run_metrics", "summary", "comparisons", "findings"):
+        pd.testing.assert_frame_equal(getattr(study, name), pd.read_parquet(smoke_study / panel.files.file(
+            f"{name}.parquet")))
+    assert set(study.curves["env"]) == {panel.env} and study.config["seeds"] == smoke_config["seeds"]
+    shipped = api.load_study(Path(__file__).resolve().parent.parent / "reference" / "smoke")
+    assert len(shipped.curves) and shipped.findings is not None
+    with pytest.raises(FileNotFoundError, match="one panel's directory"):
+        api.load_study(smoke_study / "data")

@@ -53,21 +53,26 @@ class Study:
 
 
 def load_study(directory: str | Path = ".") -> Study:
-    """The tables under `directory`/results/ (the study's work dir). Its curves are required; the other tables
-    are None where they are not built."""
+    """The tables of a built study: under `directory`/results/ (the study's work dir), or directly under
+    `directory` when it is one panel's results (results/panels/<env>/<level>/<source>/) or a reference
+    (reference/<name>/). Its curves are required; the other tables are None where they are not built."""
     directory = Path(directory)
-    curves_path = directory / grid.CURVES
+    root = directory / grid.RESULTS_DIR if (directory / grid.CURVES).is_file() else directory
+    files = grid.ResultFiles(str(root))
+    curves_path = Path(files.curves)
     if not curves_path.is_file():
-        raise FileNotFoundError(f"{curves_path} not found: build the study's tables first "
-                                f"(snakemake -j2 {grid.CURVES} with its config, run in {directory})")
+        raise FileNotFoundError(f"{directory / grid.CURVES} not found: build the study's tables first (snakemake -j2 "
+                                f"{grid.CURVES} with its config, run in {directory}), or give one panel's directory "
+                                f"(results/panels/<env>/<level>/<source>/, built as soon as its runs exist)")
 
-    def table(path: str) -> pd.DataFrame | None:
-        return load_parquet(directory / path, what="study table") if (directory / path).is_file() else None
+    def table(name: str) -> pd.DataFrame | None:
+        path = Path(files.file(f"{name}.parquet"))
+        return load_parquet(path, what="study table") if path.is_file() else None
 
-    recorded = directory / grid.recorded_config(grid.RESULTS_DIR)
+    recorded = Path(grid.recorded_config(str(root)))
     config = (yaml.safe_load(recorded.read_text()) or {}).get("config", {}) if recorded.is_file() else {}
-    return Study(directory, config, load_parquet(curves_path, what="curves table"), table(grid.RUN_METRICS),
-                 table(grid.SUMMARY), table(grid.COMPARISONS), table(grid.FINDINGS))
+    return Study(directory, config, load_parquet(curves_path, what="curves table"), table("run_metrics"),
+                 table("summary"), table("comparisons"), table("findings"))
 
 
 def prepare_curves(frame: pd.DataFrame, *, step: str = "step", return_: str = "return_mean", seed: str = "seed",

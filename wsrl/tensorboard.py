@@ -1,7 +1,8 @@
 """Optional TensorBoard event files of a run's curve (config.tensorboard: true; off by default).
 
 Each evaluation row's numeric curve columns are written as scalars at its env step, under
-`<run dir>/tensorboard/` (`tensorboard --logdir data/` shows every run). A process writes every row its
+`<run dir>/tensorboard/` (an expert's candidate seeds: `<expert dir>/tensorboard/seed<s>/`, which outlives
+the candidates' state; `tensorboard --logdir data/` shows every run). A process writes every row its
 run holds, the ones it was forked or resumed from included, and purges what an earlier process of the
 run wrote (SummaryWriter's purge_step), so a killed and resumed run shows each step once. The curve
 Parquet file stays the record; the event files are for watching runs.
@@ -32,8 +33,8 @@ def missing_package() -> str | None:
 class CurveLog:
     """Writes a run's evaluation rows as TensorBoard scalars, each row once per process."""
 
-    def __init__(self, run_directory: str | Path):
-        self.directory = Path(run_directory) / DIRECTORY
+    def __init__(self, log_directory: str | Path):
+        self.directory = Path(log_directory)
         self.writer = None
         self.written = 0  # rows of the run's list already written by this process
 

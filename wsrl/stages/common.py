@@ -88,15 +88,24 @@ def attach_resume(config: dict, run: OffPolicyRun, resume: Resume) -> None:
     if saved is not None:
         run.restore(saved, str(resume.state_path))
     run.resume = resume
-    attach_curve_log(config, run, resume.directory.parent)
+    attach_curve_log(config, run, resume.directory.parent / "tensorboard")
 
 
-def attach_curve_log(config: dict, run: OffPolicyRun, directory: str | Path) -> None:
-    """With config.tensorboard on, the run's evaluations also go to <directory>/tensorboard/ as they happen."""
+def attach_curve_log(config: dict, run: OffPolicyRun, log_directory: str | Path) -> None:
+    """With config.tensorboard on, the run's evaluations also go to `log_directory` as they happen."""
     if config["tensorboard"]:
         from wsrl.tensorboard import CurveLog
 
-        run.curve_log = CurveLog(directory)
+        if run.curve_log is not None:
+            run.curve_log.close()
+        run.curve_log = CurveLog(log_directory)
+
+
+def finish_run(run: OffPolicyRun) -> None:
+    """Close what a run holds open beyond its process's life: its evaluation envs and its curve log."""
+    run.evaluator.close()
+    if run.curve_log is not None:
+        run.curve_log.close()
 
 
 def handle_divergence(config: dict, diverged: Diverged) -> int:

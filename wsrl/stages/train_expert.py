@@ -29,8 +29,8 @@ from wsrl.divergence import Diverged
 from wsrl.io import save_parquet, save_torch
 from wsrl.loop import START_STREAM, OffPolicyRun, Phases
 from wsrl.resume import RESUME_DIR, Resume
-from wsrl.stages.common import (StageError, attach_resume, build_agent, handle_divergence, make_training_env,
-                                new_off_policy_run, record_config, setup_torch)
+from wsrl.stages.common import (StageError, attach_curve_log, attach_resume, build_agent, finish_run,
+                                handle_divergence, make_training_env, new_off_policy_run, record_config, setup_torch)
 from wsrl.tables import curve_frame
 
 
@@ -123,6 +123,8 @@ def _candidate(config: dict, env_id: str, level: str, seed: int) -> tuple[Candid
                     settings.expert_candidate(config, env_id, level, seed), config["resume"]["every_steps"], label,
                     identity)
     attach_resume(config, run, resume)
+    # its event files under the expert's directory: the candidates' own directories go once the expert is made
+    attach_curve_log(config, run, Path(grid.EXPERT_DIR.format(env=env_id, level=level)) / "tensorboard" / f"seed{seed}")
 
     def progress() -> dict:
         return _progress(run.rows, target, plateau, run.eval_every, config["td3"]["random_steps"], min_gain)
@@ -173,7 +175,7 @@ def expert(config: dict, env_id: str, level: str) -> None:
         tried.append(outcome)
         if outcome.stopped == "reached":
             break
-        run.evaluator.close()
+        finish_run(run)
         run.env.close()
         run = None  # (its buffer goes before the next candidate allocates one)
         print(f"  {outcome.describe(level)}" + ("; trying the next candidate" if seed != seeds[-1] else ""),
@@ -201,7 +203,7 @@ def expert(config: dict, env_id: str, level: str) -> None:
     for directory in [*Path(grid.EXPERT_DIR.format(env=env_id, level=level)).glob("seed*"),
                       Path(grid.EXPERT_DIR.format(env=env_id, level=level)) / RESUME_DIR]:
         shutil.rmtree(directory, ignore_errors=True)
-    run.evaluator.close()
+    finish_run(run)
 
 
 def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
@@ -227,7 +229,7 @@ def baseline(config: dict, method: str, env_id: str, seed: int) -> None:
     save_parquet(curve_frame(run.rows, key.identity, diverged_at), key.curve)
     record_config(Path(key.directory), stage, identity, config, settings=job_settings)
     resume.finish(run.resume_state(), run.buffer, keep=config["resume"]["keep_finished"] and diverged_at is None)
-    run.evaluator.close()
+    finish_run(run)
 
 
 def td3_baseline(config: dict, env_id: str, seed: int) -> None:

@@ -23,8 +23,8 @@ from wsrl.io import CheckpointError, load_torch, save_parquet, save_torch
 from wsrl.loop import FORK_STREAM, START_STREAM, Phases
 from wsrl.resume import Resume
 from wsrl.stages.common import (StageError, attach_resume, behavioural_actor_path, build_agent, check_input,
-                                handle_divergence, load_behavioural_actor, make_training_env, new_off_policy_run,
-                                record_config, setup_torch, start_from_behaviour)
+                                finish_run, handle_divergence, load_behavioural_actor, make_training_env,
+                                new_off_policy_run, record_config, setup_torch, start_from_behaviour)
 from wsrl.tables import curve_frame
 
 
@@ -69,7 +69,7 @@ def pretrain(config: dict, env_id: str, level: str, source: str, pretrain_id: st
                 "diverged_at": diverged_at}, out)
     record_config(Path(out).parent, "pretrain", identity, config, settings=job_settings, inputs=resume.inputs)
     resume.clear()
-    run.evaluator.close()
+    finish_run(run)
 
 
 def warmstart(config: dict, env_id: str, level: str, source: str, method: str, alpha_tag: str, seed: int) -> None:
@@ -114,7 +114,9 @@ def warmstart(config: dict, env_id: str, level: str, source: str, method: str, a
     if runner is not None and config["tensorboard"]:  # a method with its own loop: its curve once it ends
         from wsrl.tensorboard import CurveLog
 
-        CurveLog(key.directory).write(rows)
+        log = CurveLog(Path(key.directory) / "tensorboard")
+        log.write(rows)
+        log.close()
     record_config(key.directory, "warmstart", key.fields, config, settings=job_settings, inputs=resume.inputs)
     keep = config["resume"]["keep_finished"] and diverged_at is None  # (a diverged run does not go on)
     resume.finish(final.get("state"), final.get("buffer"), keep=keep)
@@ -153,6 +155,6 @@ def _forked_run(config: dict, key: grid.RunKey, device, checkpoint_steps, save_c
             run.advance(step)
             save_checkpoint(step, agent.actor.state_dict(), agent.critic.state_dict())
     run.advance(run.phases.total)
-    run.evaluator.close()
+    finish_run(run)
     final.update(state=run.resume_state(), buffer=run.buffer)
     return run.rows
