@@ -171,9 +171,9 @@ HC, PANELS = {HC5, HC30}, {HC5, HC30, FETCH, LANDER}
     (lambda c: c["statistics"].update(min_seeds=3), {"findings", "plot", "all"} | PANELS),
     # the diagnostics figures show the first configured seed; the findings pair seeds in no order
     (lambda c: c["diagnostics"].update(seeds=c["diagnostics"]["seeds"][::-1]), {"diagnostic_figures", "all"}),
-    (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS | HC),  # FetchPush: its bc_steps
-    (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS | HC
-     | {FETCH}),
+    (lambda c: c["bc"].update(steps=200), {"bc"} | RUNS | RESULTS | DIAGNOSTICS | HC | {FETCH}),
+    # (FetchPush's demonstrations are its own demo_episodes)
+    (lambda c: c["demonstrations"].update(episodes=4), {"rollout", "bc"} | RUNS | RESULTS | DIAGNOSTICS | HC),
 ])
 def test_a_config_change_reruns_only_what_it_changes(smoke_study, smoke, change, rules):
     config = copy.deepcopy(smoke)
